@@ -1,0 +1,3 @@
+from pkmbench.cli import main
+
+main()

@@ -1,0 +1,107 @@
+"""The runner's counted problem: every evaluation goes through here."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from .errors import BudgetExhausted
+from .problem import Evaluation, Problem
+
+__all__ = ["CountedProblem"]
+
+
+class CountedProblem:
+    """Wraps a `Problem` to count evaluations, trace the best feasible value and enforce a budget.
+
+    Solvers only ever see this wrapper. When a population would cross the budget,
+    only its first ``remaining`` designs are evaluated and credited, then
+    `BudgetExhausted` is raised; any later call raises at once. The objective's
+    own time is accumulated in ``objective_s``.
+
+    Attributes
+    ----------
+    nfev : int
+        Designs evaluated so far.
+    trace : list of [nfev, f]
+        The best-so-far feasible value after each improvement.
+    x, fun : best feasible design and its value (``fun = inf`` while none is known).
+    x_least, v_least : the design of least violation, reported when nothing is feasible.
+    """
+
+    def __init__(self, problem: Problem, budget: int | None = None) -> None:
+        self.problem = problem
+        self.budget = budget
+        self.nfev = 0
+        self.ncalls = 0
+        self.objective_s = 0.0
+        self.trace: list[list[float]] = []
+        self.x: np.ndarray | None = None
+        self.fun = np.inf
+        self.x_least: np.ndarray | None = None
+        self.v_least = np.inf
+        self.exhausted = False
+
+    # the parts of the Problem interface a solver needs
+    @property
+    def name(self) -> str:
+        return self.problem.name
+
+    @property
+    def dim(self) -> int:
+        return self.problem.dim
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.problem.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.problem.upper
+
+    @property
+    def variables(self) -> Any:
+        return self.problem.variables
+
+    @property
+    def remaining(self) -> float:
+        """Evaluations left (``inf`` without a budget)."""
+        return np.inf if self.budget is None else self.budget - self.nfev
+
+    def evaluate(self, X: Any) -> Evaluation:
+        X = self.problem.as_population(X)
+        if self.remaining <= 0:
+            self.exhausted = True
+            raise BudgetExhausted(f"budget of {self.budget} evaluations used up")
+        over = len(X) > self.remaining
+        if over:
+            X = X[: int(self.remaining)]
+        t0 = time.perf_counter()
+        ev = self.problem.evaluate(X)
+        self.objective_s += time.perf_counter() - t0
+        self.ncalls += 1
+        self._record(X, ev)
+        if over:
+            self.exhausted = True
+            raise BudgetExhausted(f"budget of {self.budget} evaluations used up")
+        return ev
+
+    def _record(self, X: np.ndarray, ev: Evaluation) -> None:
+        start = self.nfev
+        self.nfev += len(X)
+        if not len(X):
+            return
+        i = int(np.argmin(ev.violation))
+        if ev.violation[i] < self.v_least:
+            self.v_least = float(ev.violation[i])
+            self.x_least = X[i].copy()
+        running = np.minimum.accumulate(np.concatenate([[self.fun], ev.f]))
+        improved = np.flatnonzero(running[1:] < running[:-1])
+        if len(improved):
+            # credit each improvement to the first design of the batch that reached it
+            self.trace.extend([start + int(j) + 1, float(running[j + 1])] for j in improved)
+            k = int(improved[-1])
+            self.fun = float(ev.f[k])
+            self.x = X[k].copy()

@@ -1,0 +1,132 @@
+"""Typed plugin registries filled from entry points on first lookup."""
+
+from __future__ import annotations
+
+import traceback
+from collections.abc import Callable, Iterator
+from typing import Any, Generic, TypeVar
+
+from .errors import ConfigError, UnknownNameError
+
+__all__ = ["Registry", "problems", "solvers"]
+
+T = TypeVar("T")
+
+
+class Registry(Generic[T]):
+    """A name -> plugin class mapping for one plugin kind.
+
+    Entry points of ``group`` are discovered on the first lookup, and each one is
+    imported only when it is asked for (or listed). A plugin that fails to import
+    is kept in `failures` with its error and never breaks the others.
+    """
+
+    def __init__(self, kind: str, group: str, base: type) -> None:
+        self.kind = kind
+        self.group = group
+        self.base = base
+        self._classes: dict[str, type[T]] = {}
+        self._pending: dict[str, Any] = {}  # name -> importlib.metadata.EntryPoint
+        self.failures: dict[str, str] = {}
+        self._discovered = False
+
+    # -- registration ------------------------------------------------------
+    def register(self, cls: type[T] | None = None, *, name: str | None = None) -> Any:
+        """Register a class (usable as a decorator); a duplicate name is refused."""
+
+        def deco(c: type[T]) -> type[T]:
+            key = name or getattr(c, "name", "")
+            if not key:
+                raise ValueError(f"{self.kind} class {c.__name__} has no name")
+            if key in self._classes and self._classes[key] is not c:
+                raise ValueError(f"{self.kind} {key!r} is already registered")
+            if not (isinstance(c, type) and issubclass(c, self.base)):
+                raise TypeError(f"{self.kind} {key!r} must subclass {self.base.__name__}")
+            self._classes[key] = c
+            self._pending.pop(key, None)
+            return c
+
+        return deco(cls) if cls is not None else deco
+
+    def _discover(self) -> None:
+        if self._discovered:
+            return
+        self._discovered = True
+        from importlib.metadata import entry_points  # lazily: costs ~10 ms
+
+        for ep in entry_points(group=self.group):
+            if ep.name not in self._classes and ep.name not in self._pending:
+                self._pending[ep.name] = ep
+
+    def _load(self, name: str) -> type[T] | None:
+        ep = self._pending.pop(name, None)
+        if ep is None:
+            return self._classes.get(name)
+        try:
+            cls = ep.load()
+            if not (isinstance(cls, type) and issubclass(cls, self.base)):
+                raise TypeError(f"{ep.value} is not a {self.base.__name__} subclass")
+            if getattr(cls, "name", None) != name:
+                raise TypeError(f"{ep.value} has name {getattr(cls, 'name', None)!r}, not {name!r}")
+        except Exception as e:  # a broken plugin is reported, never fatal
+            last = traceback.format_exception_only(type(e), e)[-1].strip()
+            self.failures[name] = last
+            return None
+        self._classes[name] = cls
+        return cls
+
+    def reset(self) -> None:
+        """Forget entry-point discoveries (classes registered by hand are dropped too)."""
+        self._classes.clear()
+        self._pending.clear()
+        self.failures.clear()
+        self._discovered = False
+
+    # -- lookup ------------------------------------------------------------
+    def names(self) -> list[str]:
+        """Every known name, including those not imported yet (but not failed ones)."""
+        self._discover()
+        return sorted((set(self._classes) | set(self._pending)) - set(self.failures))
+
+    def get(self, name: str) -> type[T]:
+        """The class registered as ``name``; `UnknownNameError` lists close matches."""
+        self._discover()
+        cls = self._load(name)
+        if cls is not None:
+            return cls
+        if name in self.failures:
+            raise ConfigError(f"{self.kind} {name!r} failed to load: {self.failures[name]}")
+        raise UnknownNameError(self.kind, name, self.names())
+
+    def load_all(self) -> dict[str, type[T]]:
+        """Import every plugin; return the ones that loaded (failures go to `failures`)."""
+        self._discover()
+        for name in list(self._pending):
+            self._load(name)
+        return dict(sorted(self._classes.items()))
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and name in self.names()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+
+def _make(kind: str, group: str, base_path: Callable[[], type]) -> Registry[Any]:
+    return Registry(kind, group, base_path())
+
+
+def _problem_base() -> type:
+    from .problem import Problem
+
+    return Problem
+
+
+def _solver_base() -> type:
+    from .solver import Solver
+
+    return Solver
+
+
+problems: Registry[Any] = _make("problem", "pkmbench.problems", _problem_base)
+solvers: Registry[Any] = _make("solver", "pkmbench.solvers", _solver_base)

@@ -1,0 +1,248 @@
+"""Reports of a results directory, computed from its stored records only."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import stats
+from .errors import ConfigError
+from .store import ResultsStore
+from .tables import Table
+
+__all__ = ["table_v", "runs_tables", "sweep_table", "statistics", "reference_comparison",
+           "write_report"]
+
+
+def _context(records: Sequence[dict[str, Any]], manifest: dict[str, Any]) -> str:
+    problems = sorted({r["problem"] for r in records})
+    params = {k: v for r in records for k, v in r["params"].items()}
+    varying = set(stats._varying(records, "params"))
+    fixed = ", ".join(f"{k}={v}" for k, v in params.items() if k not in varying)
+    budgets = sorted({str(r.get("budget")) for r in records})
+    seeds = len({r["seed"] for r in records})
+    machine = manifest.get("cpu", "unknown CPU")
+    return (f"Problem {', '.join(problems)} ({fixed}); budget {'/'.join(budgets)} evaluations "
+            f"(None: the solver's own termination); {seeds} seeds; machine: {machine}, "
+            f"Python {manifest.get('python', '?')}.")
+
+
+def table_v(rows: Sequence[dict[str, Any]], context: str = "") -> Table:
+    """The paper's Table V, one row per solver (group), with evaluations and feasibility."""
+    t = Table(
+        title="Table V: final values of independent runs, per solver",
+        columns=["solver", "runs", "feasible", "failed", "nfev/run", "time (s)",
+                 "best", "worst", "mean", "median", "std"],
+        rows=[[r["label"], r["runs"], r["feasible_runs"], r["failed_runs"], r["nfev"],
+               r["total_time_s"], r["best"], r["worst"], r["mean"], r["median"], r["std"]]
+              for r in rows],
+        digits=[0, 0, 0, 0, 0, 2, 6, 6, 6, 6, 6],
+        caption=("Final objective value f of each run (minimized); statistics over the runs "
+                 "that finished with a feasible design; std with ddof = 1; time is the sum of "
+                 "the runs' wall times. " + context),
+        note="f to 6 decimals; time in seconds; nfev/run = mean evaluations per run.",
+    )
+    return t.bold_min([6, 7, 8, 9, 10])
+
+
+def runs_tables(records: Sequence[dict[str, Any]], variables: Sequence[str] | None = None) -> list[Table]:
+    """The paper's Tables II to IV: one row per run with the design variables and f."""
+    out = []
+    for g in stats.group_records(records):
+        d = max((len(r["x"]) for r in g["runs"] if r["x"]), default=0)
+        names = list(variables or [])[:d] or [f"x{i}" for i in range(d)]
+        rows = []
+        for r in g["runs"]:
+            x = r["x"] or [None] * d
+            rows.append([r["seed"], *x, r["fun"], r["nfev"], r["status"] if r["status"] != "ok"
+                         else ("ok" if r["feasible"] else "infeasible")])
+        t = Table(title=f"Results of {len(rows)} independent runs: {g['label']}",
+                  columns=["seed", *names, "f", "nfev", "status"], rows=rows,
+                  digits=[0] + [4] * d + [6, 0, 0],
+                  caption=f"Best feasible design of each run of {g['label']} (variables to 4 "
+                          f"decimals, f to 6).")
+        out.append(t.bold_min([d + 1]))
+    return out
+
+
+def sweep_table(records: Sequence[dict[str, Any]], variables: Sequence[str] | None = None,
+                report_keys: Sequence[str] = ()) -> Table | None:
+    """Table VI: the best design per value of the one swept parameter, per solver."""
+    varying = stats._varying(records, "params")
+    if len(varying) != 1:
+        return None
+    key = varying[0]
+    rows = []
+    groups = stats.group_records(records)
+    for g in groups:
+        ok = [r for r in g["runs"] if r["status"] == "ok" and r["feasible"]]
+        if not ok:
+            continue
+        best = min(ok, key=lambda r: r["fun"])
+        diag = best.get("diagnostics") or {}
+        rows.append([g["solver"], g["params"][key], *best["x"], best["fun"],
+                     *[diag.get(k) for k in report_keys]])
+    if not rows:
+        return None
+    d = len(rows[0]) - 3 - len(report_keys)
+    names = list(variables or [])[:d] or [f"x{i}" for i in range(d)]
+    return Table(title=f"Table VI: best design for each {key}",
+                 columns=["solver", key, *names, "f", *[f"max {k}" for k in report_keys]],
+                 rows=rows, digits=[0, 2] + [4] * d + [6] + [4] * len(report_keys),
+                 caption=f"Best of the runs for each value of {key}; "
+                         f"{', '.join(report_keys) or 'no'} diagnostics at that design.")
+
+
+def statistics(records: Sequence[dict[str, Any]], target: float | None = None,
+               alpha: float = 0.05) -> dict[str, Any]:
+    """Mann-Whitney U (two-sided, Holm-corrected), mean ranks, success rate and ERT."""
+    groups = stats.group_records(records)
+    samples = {g["label"]: stats.finals(g["runs"]) for g in groups}
+    pairs = stats.pairwise_mannwhitney(samples)
+    ranks = stats.mean_ranks(samples)
+    best = min(ranks, key=ranks.get) if ranks else None
+    tied = []
+    for label in ranks:
+        if label == best:
+            continue
+        pair = next((p for p in pairs if {p["a"], p["b"]} == {label, best}), None)
+        if pair is not None and pair["p_holm"] >= alpha:
+            tied.append(label)
+    out: dict[str, Any] = {"alpha": alpha, "pairs": pairs, "mean_ranks": ranks, "best": best,
+                           "not_significantly_worse": tied}
+    if target is not None:
+        out["target"] = target
+        out["ert"] = {g["label"]: stats.ert([r for r in g["runs"] if r["status"] == "ok"], target)
+                      for g in groups}
+    return out
+
+
+def reference_comparison(records: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]]) -> Table | None:
+    """Published results (shipped by the problem plugin) beside the measured ones."""
+    from . import get_problem
+
+    problems = {(r["problem"], json.dumps(r["params"], sort_keys=True)) for r in records}
+    if len(problems) != 1:
+        return None
+    name, params = next(iter(problems))
+    try:
+        ref = get_problem(name, **json.loads(params)).reference_results()
+    except Exception:
+        return None
+    if not ref or not ref.get("table_v"):
+        return None
+    by_solver = {r["solver"]: r for r in rows}
+    out_rows, notes = [], []
+    for solver, pub in ref["table_v"].items():
+        meas = by_solver.get(solver)
+        for stat in ("best", "worst", "mean", "std"):
+            if stat not in pub:
+                continue
+            m = None if meas is None else meas[stat]
+            diff = None if m is None else m - pub[stat]
+            out_rows.append([solver, stat, pub[stat], m, diff])
+        if meas is not None and meas["best"] is not None:
+            d = meas["best"] - pub["best"]
+            verdict = ("agrees to the printed precision" if abs(d) < 0.5 * 10 ** -ref.get("digits", 4)
+                       else f"differs by {d:+.4f}")
+            notes.append(f"{solver}: measured best {meas['best']:.6f}, published {pub['best']}: {verdict}.")
+    if not out_rows:
+        return None
+    return Table(title=f"Published results beside the measured ones ({ref.get('source', '')})",
+                 columns=["solver", "statistic", "published", "measured", "measured - published"],
+                 rows=out_rows, digits=[0, 0, 4, 6, 6],
+                 caption=ref.get("caption", "Published values as printed; measured values from "
+                                            "this results directory."),
+                 note=" ".join(notes + ([ref["remark"]] if ref.get("remark") else [])))
+
+
+def _variables(records: Sequence[dict[str, Any]]) -> tuple[list[str] | None, tuple[str, ...]]:
+    from . import get_problem
+
+    try:
+        p = get_problem(records[0]["problem"], **records[0]["params"])
+        return [v.name for v in p.variables], tuple(p.report_keys)
+    except Exception:
+        return None, ()
+
+
+def write_report(path: str | Path, target: float | None = None, html: bool = False,
+                 plots: bool = True) -> str:
+    """Write every table (Markdown, CSV, LaTeX), ``summary.json`` and plots; return the terminal text."""
+    store = ResultsStore(path)
+    records = store.records()
+    if not records:
+        raise ConfigError(f"{str(path)!r} holds no run records ({store.runs_path.name} missing or empty)")
+    manifest = store.manifest()
+    rows = stats.summarize(records)
+    context = _context(records, manifest)
+    variables, report_keys = _variables(records)
+    out = Path(path)
+    tv = table_v(rows, context)
+    tables = {"table5": tv}
+    for i, t in enumerate(runs_tables(records, variables)):
+        tables[f"runs-{i + 1}"] = t
+    sw = sweep_table(records, variables, report_keys)
+    if sw is not None:
+        tables["table6"] = sw
+    ref = reference_comparison(records, rows)
+    if ref is not None:
+        tables["published"] = ref
+    st = statistics(records, target)
+    tables["stats"] = _stats_table(st)
+    md, tex = [], []
+    for name, t in tables.items():
+        (out / f"{name}.csv").write_text(t.to_csv())
+        md.append(t.to_markdown())
+        tex.append(t.to_latex(label=f"tab:{name}"))
+    (out / "report.md").write_text("\n".join(md))
+    (out / "report.tex").write_text("\n".join(tex))
+    (out / "table5.md").write_text(tv.to_markdown())
+    (out / "table5.tex").write_text(tv.to_latex(label="tab:table5"))
+    summary = {"problem": sorted({r["problem"] for r in records}), "context": context,
+               "rows": rows, "solvers": {r["label"]: r for r in rows}, "statistics": st}
+    from .runner import json_safe
+
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2) + "\n")
+    images: list[Path] = []
+    if plots:
+        from . import plots as _plots
+
+        images = _plots.make_all(records, out, target)
+    if html:
+        from .html import write_html
+
+        write_html(out / "report.html", tables, images, manifest)
+    text = [tv.to_text()]
+    if ref is not None:
+        text += ["", ref.to_text()]
+    if sw is not None:
+        text += ["", sw.to_text()]
+    text += ["", tables["stats"].to_text()]
+    return "\n".join(text)
+
+
+def _stats_table(st: dict[str, Any]) -> Table:
+    rows = []
+    for label, rank in sorted(st["mean_ranks"].items(), key=lambda kv: kv[1]):
+        mark = "best" if label == st["best"] else ("≈ best" if label in st["not_significantly_worse"] else "")
+        row = [label, rank, mark]
+        if "ert" in st:
+            e = st["ert"][label]
+            row += [e["success_rate"], e["ert"]]
+        rows.append(row)
+    cols = ["solver", "mean rank", "vs best"]
+    digits = [0, 2, 0]
+    if "ert" in st:
+        cols += ["success rate", "ERT (evals)"]
+        digits += [2, 0]
+    note = (f"Pairwise two-sided Mann-Whitney U on final values, Holm-corrected at alpha = "
+            f"{st['alpha']}; '≈ best' = not significantly worse than the best mean rank.")
+    if "ert" in st:
+        note += f" Target f <= {st['target']}."
+    return Table(title="Ranking and statistical comparison", columns=cols, rows=rows,
+                 digits=digits, note=note)

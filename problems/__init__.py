@@ -1,0 +1,1 @@
+"""pkmbench built-in problem plugins (installed as ``pkmbench_problems``)."""

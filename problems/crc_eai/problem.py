@@ -1,0 +1,125 @@
+"""The crc-eai problem plugin: worst-case error amplification index of a 3-CRC PKM."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pkmbench import Param, Problem, Variable
+
+from .model import Errors, evaluate_points, home_z
+from .workspace import full_points, paper_points
+
+__all__ = ["CrcEai"]
+
+
+class CrcEai(Problem):
+    """Xu and Li's 3-CRC translational PKM: minimize the worst EAI over the usable workspace.
+
+    Design n = (alpha, a/S, b/S, l/S). ``f(n) = max_j w1 eta1(p_j) + (1 - w1) eta2(p_j)``
+    over the evaluation points (``workspace="paper"``: the 13-point bottom arc;
+    ``"full"``: 135 points of the usable cylinder). An infeasible design has
+    ``f = inf`` and a violation > 0: the sum, over points and limbs, of how far
+    IK reachability (``disc > 0``, which also keeps k.t away from 0), the actuator
+    stroke ``|d| <= S``, the C-joint stroke ``|s| <= s_max`` and the home-position
+    condition ``l > |a - b|`` are missed (in S units), plus how far J_h J_h^T is
+    from singular (condition number above 1e6). Strict inequalities must hold by
+    1e-12, so the boundary itself counts as infeasible.
+    """
+
+    name: ClassVar[str] = "crc-eai"
+    description: ClassVar[str] = (
+        "3-CRC PKM error amplification index (Xu & Li); 4 variables; infeasible: f=inf, violation>0"
+    )
+    parameters: ClassVar[dict[str, Param]] = {
+        "w1": Param(0.6, float, 0.0, 1.0, doc="weight of eta1 in the EAI"),
+        "workspace": Param("paper", str, choices=("paper", "full"),
+                           doc="paper: 13-point bottom arc; full: 135-point usable cylinder"),
+        "arc_step_deg": Param(10.0, float, 0.0, 120.0, open_low=True, doc="angular step of the 120-degree arc"),
+        "dq_max": Param(0.2, float, 0.0, doc="|dq|max, actuator error (mm)"),
+        "dl_max": Param(0.5, float, 0.0, doc="|dl|max, leg length error (mm)"),
+        "da_max": Param(0.5, float, 0.0, doc="||da||max, rail point installation error (mm)"),
+        "dd_max": Param(0.5, float, 0.0, doc="||dd||max, rail straightness error (mm)"),
+        "db_max": Param(0.5, float, 0.0, doc="||db'||max, platform point installation error (mm)"),
+        "ds_max": Param(0.5, float, 0.0, doc="||ds||max, C-joint straightness error (mm)"),
+        "S": Param(1.0, float, 0.0, open_low=True, doc="actuator stroke limit d_max (length unit)"),
+        "s_max": Param(None, float, 0.0, open_low=True, nullable=True,
+                       doc="C-joint stroke limit, same unit as S (None: sqrt(3) b)"),
+    }
+    report_keys: ClassVar[tuple[str, ...]] = ("eta1", "eta2")
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        p = self.params
+        self.errors = Errors(p["dq_max"], p["dl_max"], p["da_max"], p["dd_max"], p["db_max"],
+                             p["ds_max"])
+        if self.errors.E2 == 0.0:
+            from pkmbench import ConfigError
+
+            raise ConfigError("problem 'crc-eai': at least one of dl_max, da_max, dd_max, db_max, "
+                              "ds_max must be positive")
+        make = paper_points if p["workspace"] == "paper" else full_points
+        self.offsets = make(p["arc_step_deg"])  # (P, 3) in S units
+
+    def _variables(self) -> list[Variable]:
+        return [Variable("alpha", 0.0, np.pi / 2, "rad"), Variable("a/S", 1.5, 5.0),
+                Variable("b/S", 1.2, 5.0), Variable("l/S", 1.0, 5.0)]
+
+    def points(self, X: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Design columns (n, 1) and evaluation points (n, P), in S units; and z0 (n, 1)."""
+        alpha, a, b, l = (X[:, i:i + 1] for i in range(4))
+        z0 = home_z(a, b, l)
+        px = self.offsets[None, :, 0]
+        py = self.offsets[None, :, 1]
+        pz = z0 + self.offsets[None, :, 2]
+        return alpha, a, b, l, px, py, pz, z0
+
+    def s_max_of(self, b: np.ndarray) -> np.ndarray:
+        sm = self.params["s_max"]
+        return np.sqrt(3.0) * b if sm is None else np.full_like(b, sm / self.params["S"])
+
+    def pointwise(self, X: np.ndarray):
+        alpha, a, b, l, px, py, pz, z0 = self.points(X)
+        res = evaluate_points(alpha, a, b, l, px, py, pz, self.s_max_of(b), self.errors)
+        home_viol = np.maximum(np.abs(a - b) - l + 1e-12, 0.0)[:, 0]
+        return res, home_viol, z0[:, 0]
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        res, home_viol, _ = self.pointwise(X)
+        w1 = self.params["w1"]
+        violation = res.violation.sum(axis=1) + home_viol
+        feasible = violation == 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eps = w1 * res.eta1 + (1.0 - w1) * res.eta2
+        f = np.where(feasible, np.max(np.where(res.feasible, eps, np.inf), axis=1), np.inf)
+        return f, violation
+
+    def _diagnostics(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        res, home_viol, z0 = self.pointwise(X)
+        w1 = self.params["w1"]
+        S = self.params["S"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta1, eta2 = res.eta1, res.eta2
+            eps = w1 * eta1 + (1.0 - w1) * eta2
+        ok = res.feasible.all(axis=1) & (home_viol == 0.0)
+        inf = np.full(len(X), np.inf)
+        worst = np.argmax(np.where(res.feasible, eps, -np.inf), axis=1)
+        alpha, a, b, l, px, py, pz, _ = self.points(X)
+        rows = np.arange(len(X))
+        worst_p = np.stack([np.broadcast_to(px, pz.shape)[rows, worst],
+                            np.broadcast_to(py, pz.shape)[rows, worst], pz[rows, worst]], axis=1) * S
+        return {
+            "eta1": np.where(ok, np.max(eta1, axis=1), inf),
+            "eta2": np.where(ok, np.max(eta2, axis=1), inf),
+            "worst_point": worst_p,
+            "d_range": np.stack([res.d.min(axis=(0, 2)), res.d.max(axis=(0, 2))], axis=1) * S,
+            "s_range": np.stack([res.s.min(axis=(0, 2)), res.s.max(axis=(0, 2))], axis=1) * S,
+            "z0": z0 * S,
+            "n_points": np.full(len(X), float(self.offsets.shape[0])),
+        }
+
+    def reference_results(self) -> dict[str, Any] | None:
+        from .published import reference_for
+
+        return reference_for(self)

@@ -1,0 +1,1 @@
+"""pkmbench built-in solver plugins (installed as ``pkmbench_solvers``)."""
