@@ -298,9 +298,10 @@ def study(problem: str, name: str | None, param: tuple[str, ...], arg: tuple[str
     click.echo(st.run(prob, outdir, **args))
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``pkmbench`` script; user errors exit 2 with one line on stderr."""
     try:
-        cli.main(standalone_mode=False)
+        cli.main(args=argv, prog_name="pkmbench", standalone_mode=False)
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         sys.exit(130)

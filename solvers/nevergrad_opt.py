@@ -1,0 +1,151 @@
+"""nevergrad adapters: NGOpt, CMA, TwoPointsDE and PSO through batched ask/tell."""
+
+from __future__ import annotations
+
+import builtins
+import warnings
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pkmbench import Param, Solver
+from pkmbench.constraints import penalty
+
+__all__ = ["NevergradSolver", "NevergradNGOpt", "NevergradCMA", "NevergradDE", "NevergradPSO",
+           "apply_numpy_compat", "shutdown"]
+
+
+def _float_compat(x: Any = 0.0) -> float:
+    """``float`` that also accepts size-1 arrays of any dimension (numpy < 2.4 behaviour)."""
+    if isinstance(x, np.ndarray) and x.ndim and x.size == 1:
+        x = x.reshape(())
+    return builtins.float(x)
+
+
+def apply_numpy_compat() -> bool:
+    """Make nevergrad's metamodel work under numpy >= 2.4. Returns whether it patched.
+
+    ``nevergrad.optimization.metamodel.learn_on_k_best`` computes
+    ``float(model.predict(x))`` on a shape-(1,) array, which numpy 2.4 refuses
+    ("only 0-dimensional arrays can be converted to Python scalars"), so NGOpt
+    raises a TypeError as soon as it tries its metamodel. The shim shadows ``float``
+    in that one module with a version that unwraps size-1 arrays, the conversion
+    numpy did before. Nothing else changes; it is idempotent.
+    """
+    from nevergrad.optimization import metamodel
+
+    if getattr(metamodel, "float", None) is _float_compat:
+        return False
+    metamodel.float = _float_compat  # type: ignore[attr-defined]
+    return True
+
+
+def _suboptimizers(opt: Any) -> list[Any]:
+    from nevergrad.optimization.base import Optimizer
+
+    seen, stack, out = set(), [opt], []
+    while stack:
+        o = stack.pop()
+        if id(o) in seen:
+            continue
+        seen.add(id(o))
+        out.append(o)
+        for attr in ("optim", "_optim", "optims", "_optims"):
+            val = getattr(o, attr, None)
+            for v in (val if isinstance(val, (list, tuple)) else [val]):
+                if isinstance(v, Optimizer):
+                    stack.append(v)
+    return out
+
+
+def shutdown(opt: Any) -> int:
+    """Stop the background threads of nevergrad's sequential (recast) optimizers.
+
+    They would otherwise wait for a ``tell`` that never comes and can keep the
+    process from exiting. Returns the number of threads stopped.
+    """
+    n = 0
+    for o in _suboptimizers(opt):
+        thread = getattr(o, "_messaging_thread", None)
+        if thread is not None and thread.is_alive():
+            thread.stop()
+            n += 1
+    return n
+
+
+class NevergradSolver(Solver):
+    """A nevergrad optimizer on a bounded ``Array`` (the unit box mapped onto the bounds).
+
+    Candidates are asked in batches of ``num_workers`` and evaluated as one
+    population, then told. Infeasible designs get the static penalty
+    ``1e12 (1 + violation)``. Seeded through the parametrization's random state
+    (a RandomState seeded from the run's Generator). ``ask()`` does not enforce a
+    budget, so the batch loop stops at the budget itself.
+    """
+
+    optimizer: ClassVar[str] = ""
+    options: ClassVar[dict[str, Param]] = {
+        "num_workers": Param(30, int, 1, doc="batch size evaluated as one population"),
+    }
+    requires: ClassVar[tuple[str, ...]] = ("nevergrad",)
+
+    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
+        import nevergrad as ng
+
+        apply_numpy_compat()
+        budget = budget or type(self).default_budget or 3000
+        k = self.options["num_workers"]
+        lb, span = problem.lower, problem.upper - problem.lower
+        param = ng.p.Array(init=np.full(problem.dim, 0.5), lower=0.0, upper=1.0)
+        param.random_state = np.random.RandomState(int(rng.integers(0, 2**32 - 1)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            opt = ng.optimizers.registry[self.optimizer](parametrization=param, budget=budget,
+                                                         num_workers=k)
+            nit = 0
+            try:
+                told = 0
+                while told < budget:
+                    m = min(k, budget - told)
+                    cands = [opt.ask() for _ in range(m)]
+                    X = lb + np.clip(np.array([c.value for c in cands]), 0.0, 1.0) * span
+                    ev = problem.evaluate(X)
+                    for c, loss in zip(cands, penalty(ev.f, ev.violation)):
+                        opt.tell(c, float(loss))
+                    told += m
+                    nit += 1
+            finally:
+                shutdown(opt)
+        return {"nit": nit, "message": f"{told} candidates told to {type(opt).__name__}"}
+
+
+class NevergradNGOpt(NevergradSolver):
+    """NGOpt, nevergrad's algorithm selector. On crc-eai (4 variables, 30 workers)
+    it selects a MetaModel over CMA, which refits a surrogate at every ask: about
+    0.3 s per batch of 30 here, so its default budget is 1,500 evaluations."""
+
+    name: ClassVar[str] = "nevergrad-ngopt"
+    description: ClassVar[str] = "nevergrad NGOpt (its algorithm selector), batches of 30; infeasible: penalty"
+    optimizer: ClassVar[str] = "NGOpt"
+    default_budget: ClassVar[int | None] = 1_500
+
+
+class NevergradCMA(NevergradSolver):
+    name: ClassVar[str] = "nevergrad-cma"
+    description: ClassVar[str] = "nevergrad CMA-ES, batches of 30; infeasible: penalty 1e12(1+violation)"
+    optimizer: ClassVar[str] = "CMA"
+    default_budget: ClassVar[int | None] = 6_000
+
+
+class NevergradDE(NevergradSolver):
+    name: ClassVar[str] = "nevergrad-de"
+    description: ClassVar[str] = "nevergrad TwoPointsDE, batches of 30; infeasible: penalty 1e12(1+violation)"
+    optimizer: ClassVar[str] = "TwoPointsDE"
+    default_budget: ClassVar[int | None] = 6_000
+
+
+class NevergradPSO(NevergradSolver):
+    name: ClassVar[str] = "nevergrad-pso"
+    description: ClassVar[str] = "nevergrad PSO, batches of 30; infeasible: penalty 1e12(1+violation)"
+    optimizer: ClassVar[str] = "PSO"
+    default_budget: ClassVar[int | None] = 6_000

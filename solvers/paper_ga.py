@@ -1,0 +1,88 @@
+"""The paper's real-coded GA in the style of the GAOT toolbox, native."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pkmbench import Param, Solver
+from pkmbench.constraints import lex_order, uniform
+
+__all__ = ["PaperGA"]
+
+
+class PaperGA(Solver):
+    """GAOT-style GA (Houck, Joines and Kay) with the paper's settings.
+
+    Population 30 over 2,000 generations, initialized uniformly in the bounds.
+    Normalized geometric ranking selection (best with probability q = 0.08).
+    Selected parents are paired in order; a pair undergoes arithmetic crossover
+    (``r p1 + (1 - r) p2`` and ``(1 - r) p1 + r p2``, r uniform) with probability 0.8,
+    and each child undergoes non-uniform mutation with probability 0.08: one variable,
+    chosen uniformly, moves towards its upper or lower bound (a fair coin) by
+    ``(ub - x)`` or ``(x - lb)`` times GAOT's ``delta = (r (1 - g/G))^b``, b = 3.
+    Elitism as GAOT: the previous generation's best replaces the worst of the new one.
+
+    GAOT maximizes, so the paper ran it on ``-f``; ranking by ``-f`` descending is
+    ranking by f ascending, which is what this does. Infeasible designs rank below
+    every feasible one, among themselves by violation (Deb's feasibility rules).
+    Where GAOT's float defaults apply fixed operator counts per generation, this
+    follows the paper's stated rates (0.8 per pair, 0.08 per child). GAOT picks the
+    mutated variable with ``round(rand*(n-1))+1`` (ends half as likely); this picks
+    it uniformly. Every generation is evaluated as one population.
+    """
+
+    name: ClassVar[str] = "paper-ga"
+    description: ClassVar[str] = ("GAOT-style real GA (geometric ranking, arithmetic crossover, "
+                                  "non-uniform mutation); infeasible ranked last by violation")
+    options: ClassVar[dict[str, Param]] = {
+        "pop_size": Param(30, int, 2, doc="population size (even)"),
+        "generations": Param(2000, int, 1, doc="number of generations"),
+        "q": Param(0.08, float, 0.0, 1.0, open_low=True, doc="probability of selecting the best"),
+        "p_crossover": Param(0.8, float, 0.0, 1.0, doc="arithmetic crossover rate per pair"),
+        "p_mutation": Param(0.08, float, 0.0, 1.0, doc="non-uniform mutation rate per child"),
+        "b": Param(3.0, float, 0.0, doc="non-uniform mutation shape"),
+    }
+
+    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
+        o = self.options
+        n = o["pop_size"] + (o["pop_size"] % 2)
+        G = o["generations"]
+        lb, ub, d = problem.lower, problem.upper, problem.dim
+        pop = uniform(problem, rng, n)
+        ev = problem.evaluate(pop)
+        f, v = ev.f, ev.violation
+        q = o["q"]
+        probs = q * (1.0 - q) ** np.arange(n) / (1.0 - (1.0 - q) ** n)
+        cum = np.cumsum(probs)
+        cum[-1] = 1.0
+        for g in range(1, G + 1):
+            order = lex_order(f, v)
+            elite_x, elite_f, elite_v = pop[order[0]].copy(), f[order[0]], v[order[0]]
+            # normalized geometric ranking selection
+            chosen = order[np.searchsorted(cum, rng.random(n))]
+            parents = pop[chosen]
+            p1, p2 = parents[0::2], parents[1::2]
+            r = rng.random((n // 2, 1))
+            cross = rng.random((n // 2, 1)) < o["p_crossover"]
+            c1 = np.where(cross, r * p1 + (1.0 - r) * p2, p1)
+            c2 = np.where(cross, (1.0 - r) * p1 + r * p2, p2)
+            kids = np.empty_like(pop)
+            kids[0::2], kids[1::2] = c1, c2
+            # non-uniform mutation of one variable per mutated child
+            mutate = rng.random(n) < o["p_mutation"]
+            var = rng.integers(0, d, n)
+            up = rng.random(n) < 0.5
+            delta = (rng.random(n) * (1.0 - g / G)) ** o["b"]
+            rows = np.arange(n)
+            x = kids[rows, var]
+            moved = np.where(up, x + (ub[var] - x) * delta, x - (x - lb[var]) * delta)
+            kids[rows, var] = np.where(mutate, moved, x)
+            ev = problem.evaluate(kids)
+            f, v = ev.f.copy(), ev.violation.copy()
+            # elitism: the previous best replaces the worst child
+            worst = lex_order(f, v)[-1]
+            kids[worst], f[worst], v[worst] = elite_x, elite_f, elite_v
+            pop = kids
+        return {"nit": G, "message": f"completed {G} generations"}

@@ -1,0 +1,60 @@
+"""pymoo's single-objective GA adapter, with the violation as pymoo's G."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pkmbench import Param, Solver
+from pkmbench.constraints import penalty
+
+__all__ = ["PymooGA"]
+
+
+class PymooGA(Solver):
+    """pymoo's GA as a pymoo user would run it (its own operators, not GAOT's).
+
+    The problem is a vectorized pymoo ``Problem`` with one inequality constraint
+    ``G = violation`` (``G <= 0`` feasible), so pymoo ranks by constraint violation
+    first, natively. ``F`` of an infeasible design must be finite for pymoo; it holds
+    the placeholder ``1e12 (1 + violation)``, which pymoo's feasibility-first
+    survival never compares against a feasible value. Seeded with an integer drawn
+    from the run's Generator through pymoo's ``seed``; pymoo keeps its own
+    Generator and does not touch numpy's global state.
+    """
+
+    name: ClassVar[str] = "pymoo-ga"
+    description: ClassVar[str] = "pymoo GA (SBX, polynomial mutation), pop 30; infeasible: native constraint G=violation"
+    options: ClassVar[dict[str, Param]] = {
+        "pop_size": Param(30, int, 2),
+        "n_gen": Param(2000, int, 1, doc="generation limit (the budget may stop it earlier)"),
+        "eliminate_duplicates": Param(True, bool),
+    }
+    default_budget: ClassVar[int | None] = 60_030
+    requires: ClassVar[tuple[str, ...]] = ("pymoo",)
+
+    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
+        from pymoo.algorithms.soo.nonconvex.ga import GA
+        from pymoo.core.problem import Problem as PymooProblem
+        from pymoo.optimize import minimize
+
+        counted = problem
+
+        class _Wrapped(PymooProblem):
+            def __init__(self) -> None:
+                super().__init__(n_var=counted.dim, n_obj=1, n_ieq_constr=1,
+                                 xl=counted.lower, xu=counted.upper)
+
+            def _evaluate(self, x: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+                ev = counted.evaluate(x)
+                out["F"] = penalty(ev.f, ev.violation)[:, None]
+                out["G"] = ev.violation[:, None]
+
+        o = self.options
+        algo = GA(pop_size=o["pop_size"], eliminate_duplicates=o["eliminate_duplicates"])
+        termination = ("n_gen", o["n_gen"])
+        seed = int(rng.integers(0, 2**31 - 1))
+        res = minimize(_Wrapped(), algo, termination, seed=seed, verbose=False)
+        message = "feasible solution found" if res.X is not None else "no feasible solution found"
+        return {"nit": int(res.algorithm.n_gen), "message": message}

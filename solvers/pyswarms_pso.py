@@ -1,0 +1,119 @@
+"""pyswarms GlobalBestPSO adapter (with its global-state and logging traps contained)."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import tempfile
+from collections.abc import Iterator
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pkmbench import Param, Solver
+from pkmbench.constraints import penalty
+
+__all__ = ["PyswarmsPSO", "import_pyswarms", "isolated_global_rng"]
+
+
+def import_pyswarms() -> Any:
+    """Import pyswarms without its side effects.
+
+    Every pyswarms ``Reporter`` (several are made on import, more by each optimizer)
+    reconfigures the root logger with a console handler and a ``report.log`` file in
+    the working directory. The import runs in a temporary directory with the root
+    logger's handlers and level restored afterwards, and ``Reporter._setup_logger``
+    is then made a no-op, so later optimizers leave logging and the directory alone.
+    """
+    import sys
+
+    if "pyswarms" in sys.modules and getattr(sys.modules["pyswarms"], "_pkmbench_quiet", False):
+        return sys.modules["pyswarms"]
+    root = logging.getLogger()
+    handlers, level = list(root.handlers), root.level
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)
+        try:
+            import pyswarms
+            from pyswarms.utils.reporter import Reporter
+        finally:
+            os.chdir(cwd)
+            for h in list(root.handlers):
+                if h not in handlers:
+                    root.removeHandler(h)
+                    h.close()
+            for h in handlers:  # dictConfig dropped (and flushed) the caller's handlers
+                if h not in root.handlers:
+                    root.addHandler(h)
+            root.setLevel(level)
+    Reporter._setup_logger = lambda self, path=None: None  # no root logger, no report.log
+    for name in list(logging.Logger.manager.loggerDict):
+        if name.startswith("pyswarms"):
+            logging.getLogger(name).setLevel(logging.WARNING)
+    pyswarms._pkmbench_quiet = True
+    return pyswarms
+
+
+@contextlib.contextmanager
+def isolated_global_rng(seed: int) -> Iterator[None]:
+    """Seed numpy's global RandomState for pyswarms only, restoring it afterwards.
+
+    pyswarms draws from ``np.random`` with no way to pass a Generator; this is the one
+    place pkmbench touches the global state, and it leaves it as it found it.
+    """
+    state = np.random.get_state()
+    np.random.seed(seed)  # isolated: restored below
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
+
+
+class PyswarmsPSO(Solver):
+    """pyswarms' GlobalBestPSO: 30 particles, c1 = c2 = 2, inertia 0.9 -> 0.4 linearly.
+
+    The inertia follows pyswarms' ``lin_variation`` options-handler strategy over the
+    run's iterations (budget / particles). Velocities clamped to +-(largest span);
+    bounds by ``nearest`` (clamp), velocity of a clamped particle zeroed. The swarm is
+    evaluated at once. Infeasible designs get the finite static penalty
+    ``1e12 (1 + violation)`` (pyswarms crashes on a first swarm that is all inf).
+    Seeded through numpy's global state, isolated and restored (see
+    `isolated_global_rng`). Stops at the budget (default 60,000 = 2,000 iterations).
+    """
+
+    name: ClassVar[str] = "pyswarms-pso"
+    description: ClassVar[str] = ("pyswarms GlobalBestPSO, w 0.9->0.4 (lin_variation); "
+                                  "infeasible: penalty 1e12(1+violation)")
+    options: ClassVar[dict[str, Param]] = {
+        "n_particles": Param(30, int, 1), "c1": Param(2.0, float, 0.0), "c2": Param(2.0, float, 0.0),
+        "w_start": Param(0.9, float), "w_end": Param(0.4, float),
+    }
+    default_budget: ClassVar[int | None] = 60_000
+    requires: ClassVar[tuple[str, ...]] = ("pyswarms",)
+
+    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
+        import_pyswarms()
+        from pyswarms.single import GlobalBestPSO
+
+        o = self.options
+        n = o["n_particles"]
+        iters = max(1, (budget or 60_000) // n - 1)  # pyswarms evaluates iters + 0 swarms
+        vmax = float(np.max(problem.upper - problem.lower))
+
+        def cost(X: np.ndarray) -> np.ndarray:
+            ev = problem.evaluate(X)
+            return penalty(ev.f, ev.violation)
+
+        with isolated_global_rng(int(rng.integers(0, 2**32 - 1))):
+            opt = GlobalBestPSO(
+                n_particles=n, dimensions=problem.dim,
+                options={"c1": o["c1"], "c2": o["c2"], "w": o["w_start"]},
+                bounds=(problem.lower.copy(), problem.upper.copy()),
+                velocity_clamp=(-vmax, vmax), bh_strategy="nearest", vh_strategy="zero",
+                oh_strategy={"w": "lin_variation"},
+            )
+            opt.oh.end_opts = {"w": o["w_end"]}
+            opt.optimize(cost, iters=iters, verbose=False)
+        return {"nit": iters, "message": f"completed {iters} iterations"}

@@ -1,0 +1,153 @@
+"""The command line: run, resume, report, eval, list, and every bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import cli, invoke
+
+TOY_RUN = ["run", "--problem", "toy-sphere", "--solvers", "toy-random", "--seeds", "4", "--no-plots"]
+
+
+def _lines(path: Path) -> list[dict]:
+    return [json.loads(l) for l in (path / "runs.jsonl").read_text().splitlines()]
+
+
+def test_run_writes_records_manifest_and_reports(toy, tmp_path, capsys):
+    out = tmp_path / "res"
+    code, text, err = invoke(capsys, *TOY_RUN, "--budget", "40", "--out", str(out))
+    assert code == 0, err
+    recs = _lines(out)
+    assert len(recs) == 4 and {r["seed"] for r in recs} == {0, 1, 2, 3}
+    assert all(r["nfev"] == 40 and r["budget"] == 40 for r in recs)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["invocations"][0]["master_seed"] == 0
+    assert {"python", "platform", "cpu", "packages"} <= set(manifest)
+    assert "numpy" in manifest["packages"]
+    summary = json.loads((out / "summary.json").read_text())
+    row = summary["solvers"]["toy-random"]
+    finals = sorted(r["fun"] for r in recs)
+    assert row["best"] == finals[0] and row["worst"] == finals[-1]
+    assert row["feasible_runs"] == 4 and row["nfev"] == 40
+    assert row["median"] == pytest.approx((finals[1] + finals[2]) / 2)
+    for f in ("table5.md", "table5.csv", "table5.tex", "report.md", "runs-1.csv"):
+        assert (out / f).exists(), f
+    assert "Table V" in text and "toy-random" in text
+
+
+def test_rerun_resumes_without_recomputing(toy, tmp_path, capsys):
+    out = tmp_path / "res"
+    invoke(capsys, *TOY_RUN, "--out", str(out))
+    before = (out / "runs.jsonl").read_text()
+    code, text, _ = invoke(capsys, *TOY_RUN, "--seeds", "6", "--out", str(out))
+    assert code == 0
+    assert "4 of 6 runs already stored are reused, 2 to run" in text
+    after = (out / "runs.jsonl").read_text()
+    assert after.startswith(before) and len(after.splitlines()) == 6
+
+
+def test_killed_run_resumes_losing_only_runs_in_flight(toy, tmp_path):
+    out = tmp_path / "res"
+    args = [sys.executable, "-m", "pkmbench", "run", "--problem", "toy-sphere", "--solvers",
+            "toy-random", "--seeds", "8", "--option", "toy-random.sleep=0.05", "--budget", "100",
+            "--no-plots", "--out", str(out)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if (out / "runs.jsonl").exists() and len((out / "runs.jsonl").read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    kept = _lines(out)
+    assert 2 <= len(kept) < 8
+    res = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert f"{len(kept)} of 8 runs already stored are reused" in res.stdout
+    final = _lines(out)
+    assert len(final) == 8 and final[: len(kept)] == kept
+    assert len({r["run_id"] for r in final}) == 8
+
+
+def test_report_rerenders_from_records_only(toy, tmp_path, capsys):
+    out = tmp_path / "res"
+    invoke(capsys, *TOY_RUN, "--out", str(out))
+    first = json.loads((out / "summary.json").read_text())
+    (out / "summary.json").unlink()
+    code, text, _ = invoke(capsys, "report", str(out), "--no-plots")
+    assert code == 0 and "Table V" in text
+    assert json.loads((out / "summary.json").read_text())["rows"] == first["rows"]
+
+
+def test_eval_json_and_text(capsys):
+    code, text, _ = invoke(capsys, "eval", "--problem", "crc-eai", "--json", "0.877", "5", "2.9674", "2.7805")
+    assert code == 0
+    d = json.loads(text)
+    assert round(d["fun"], 5) == 1.02803 and d["feasible"] is True
+    code, text, _ = invoke(capsys, "eval", "--problem", "crc-eai", "0.3", "1.6", "4.5", "2.0")
+    assert code == 0 and "feasible = False" in text and "fun = inf" in text
+
+
+def test_list_shows_solvers_with_options(capsys):
+    code, text, _ = invoke(capsys, "list", "solvers")
+    assert code == 0
+    for name in ("paper-nms", "paper-ga", "paper-pso", "scipy-nm", "pymoo-ga", "pyswarms-pso",
+                 "nevergrad-ngopt", "nevergrad-cma", "nevergrad-de", "nevergrad-pso", "scipy-de"):
+        assert f"  {name}: " in text
+    assert "p_crossover = 0.8" in text and "stall_iters = 300" in text
+
+
+BAD = [
+    (["run", "--problem", "crc-ea", "--solvers", "paper-pso"], "unknown problem 'crc-ea'; did you mean crc-eai?"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-psx"], "unknown solver 'paper-psx'; did you mean paper-pso"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--param", "w1"], "malformed --param 'w1'; expected KEY=VALUE"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--param", "w1=1.5"], "w1: 1.5 is not accepted; expected a number in [0, 1]"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--param", "workspace=half"], "workspace: 'half' is not accepted; expected one of paper, full"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--option", "paper-pso.c1=-1"], "c1: -1.0 is not accepted"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--option", "c1=2"], "malformed --option 'c1=2'; expected SOLVER.KEY=VALUE"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--option", "paper-ga.q=0.1"], "--option for solver 'paper-ga', which is not among --solvers"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--jobs", "zero"], "--jobs 'zero' is not accepted"),
+    (["eval", "--problem", "crc-eai", "1", "2", "3"], "a design has 4 values (alpha, a/S, b/S, l/S), got 3"),
+    (["eval", "--problem", "crc-eai", "1", "2", "x", "3"], "design value 'x' is not a number"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD, ids=[" ".join(a[3:]) or a[0] for a, _ in BAD])
+def test_bad_input_one_clear_line_and_results_intact(tmp_path, capsys, args, message):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "runs.jsonl").write_text('{"run_id": "x"}\n')
+    extra = ["--out", str(out)] if args[0] == "run" else []
+    code, text, err = invoke(capsys, *args, *extra)
+    assert code == 2
+    lines = [l for l in err.splitlines() if l.strip()]
+    assert len(lines) == 1 and message in lines[0], err
+    assert (out / "runs.jsonl").read_text() == '{"run_id": "x"}\n'
+    assert sorted(p.name for p in out.iterdir()) == ["runs.jsonl"]
+
+
+def test_non_writable_out(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    code, _, err = invoke(capsys, "run", "--problem", "crc-eai", "--solvers", "paper-nms", "--seeds", "1",
+                          "--out", str(blocker / "sub"))
+    assert code == 2 and f"--out '{blocker / 'sub'}' is not writable" in err
+    assert blocker.read_text() == "not a directory"
+
+
+def test_progress_is_quiet_when_not_a_terminal(toy, tmp_path):
+    res = cli(*TOY_RUN, "--out", str(tmp_path / "r"), check=True)
+    assert "runs " not in res.stderr and "elapsed" not in res.stderr
+
+
+def test_python_dash_m_and_version():
+    res = cli("--version", check=True)
+    assert "0.1.0" in res.stdout

@@ -1,0 +1,195 @@
+"""Core: registries, parameters, the counted problem, the runner and the store, with toy plugins."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import pkmbench
+from pkmbench.counting import CountedProblem
+from pkmbench.errors import BudgetExhausted, ConfigError, UnknownNameError
+from pkmbench.runner import BenchmarkConfig, RunSpec, execute, plan
+from pkmbench.solver import OptimizeResult
+
+from conftest import invoke
+
+
+def test_import_is_cheap():
+    code = ("import sys, pkmbench; heavy = [m for m in ('pymoo', 'nevergrad', 'pyswarms', 'matplotlib',"
+            " 'scipy', 'pkmbench_problems', 'pkmbench_solvers') if m in sys.modules]; print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_builtins_come_from_entry_points():
+    from importlib.metadata import entry_points
+
+    eps = {ep.name: ep.value for ep in entry_points(group="pkmbench.problems")}
+    assert eps["crc-eai"].startswith("pkmbench_problems.")
+    assert "crc-eai" in pkmbench.problems.names()
+    assert pkmbench.get_problem("crc-eai").dim == 4
+
+
+def test_toy_plugins_load_through_entry_points(toy):
+    assert {"toy-sphere", "toy-constrained"} <= set(pkmbench.problems.names())
+    p = pkmbench.get_problem("toy-sphere", scale=2.0)
+    ev = p.evaluate(np.array([[1.0, -2.0, 0.5, 3.0], [0.0, 0.0, 0.0, 0.0]]))
+    assert ev.f.tolist() == [0.0, 2.0 * (1 + 4 + 0.25 + 9)]
+    assert ev.violation.tolist() == [0.0, 0.0]
+
+
+def test_broken_plugin_is_reported_and_skipped(toy, capsys):
+    loaded = pkmbench.problems.load_all()
+    assert "toy-broken" not in loaded and "toy-sphere" in loaded
+    assert "broken on purpose" in pkmbench.problems.failures["toy-broken"]
+    code, out, _ = invoke(capsys, "list", "problems")
+    assert code == 0
+    assert "toy-broken: FAILED TO LOAD: ImportError: this plugin is broken on purpose" in out
+    assert "crc-eai:" in out and "toy-sphere:" in out
+
+
+def test_unknown_name_lists_close_matches():
+    with pytest.raises(UnknownNameError, match=r"unknown solver 'paper-psoo'; did you mean paper-pso"):
+        pkmbench.get_solver("paper-psoo")
+
+
+def test_registry_refuses_duplicates():
+    from pkmbench.registry import Registry
+
+    reg = Registry("problem", "pkmbench.none", pkmbench.Problem)
+
+    class A(pkmbench.Problem):
+        name = "a"
+
+    class B(pkmbench.Problem):
+        name = "a"
+
+    reg.register(A)
+    with pytest.raises(ValueError, match="already registered"):
+        reg.register(B)
+
+
+@pytest.mark.parametrize("value, message", [
+    (2.0, r"w1: 2.0 is not accepted; expected a number in \[0, 1\]"),
+    ("abc", r"w1='abc' is not accepted; expected a number in \[0, 1\]"),
+])
+def test_parameter_validation(value, message):
+    with pytest.raises(ConfigError, match=message):
+        pkmbench.get_problem("crc-eai", w1=value)
+
+
+def test_unknown_parameter():
+    with pytest.raises(ConfigError, match=r"unknown key 'w2' \(accepted: w1, workspace"):
+        pkmbench.get_problem("crc-eai", w2=0.1)
+
+
+def test_design_of_wrong_length():
+    with pytest.raises(ConfigError, match=r"a design has 4 values \(alpha, a/S, b/S, l/S\), got 3"):
+        pkmbench.get_problem("crc-eai").evaluate([1.0, 2.0, 3.0])
+
+
+def test_counted_problem_enforces_budget_and_traces(toy):
+    p = pkmbench.get_problem("toy-sphere")
+    c = CountedProblem(p, budget=25)
+    rng = np.random.default_rng(1)
+    c.evaluate(rng.uniform(-5, 5, (10, 4)))
+    c.evaluate(rng.uniform(-5, 5, (10, 4)))
+    with pytest.raises(BudgetExhausted):
+        c.evaluate(rng.uniform(-5, 5, (10, 4)))  # only 5 of these are evaluated
+    assert c.nfev == 25
+    with pytest.raises(BudgetExhausted):
+        c.evaluate(rng.uniform(-5, 5, (1, 4)))
+    assert c.nfev == 25
+    nfevs, values = zip(*c.trace)
+    assert list(nfevs) == sorted(nfevs) and all(np.diff(values) < 0)
+    assert c.trace[-1][1] == c.fun == pytest.approx(float(p.evaluate(c.x).f[0]))
+
+
+def test_trace_credits_the_first_design_reaching_a_value(toy):
+    c = CountedProblem(pkmbench.get_problem("toy-sphere"))
+    X = np.tile(pkmbench_center(), (4, 1)) + np.array([[3.0], [2.0], [2.0], [1.0]])
+    c.evaluate(X)
+    assert c.trace == [[1, 36.0], [2, 16.0], [4, 4.0]]
+
+
+def pkmbench_center():
+    import toyplug
+
+    return toyplug.CENTER
+
+
+def test_runner_never_credits_beyond_budget(toy):
+    spec = RunSpec("toy-sphere", {"scale": 1.0, "fail_above": None}, "toy-random",
+                   {"batch": 7, "sleep": 0.0, "fail_on_seed": -1, "kill_on_seed": -1, "overshoot": True},
+                   0, 0, 30)
+    rec = execute(spec)
+    assert rec["status"] == "ok" and rec["nfev"] == 30
+    assert "budget" in rec["message"]
+    assert rec["trace"][-1][0] <= 30
+
+
+def test_same_seed_same_record_and_seeds_independent_of_other_runs(toy):
+    a = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=3, master_seed=5))
+    b = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=5, master_seed=5))
+    ra, rb = execute(a[2]), execute(b[2])
+    assert ra["x"] == rb["x"] and ra["trace"] == rb["trace"] and ra["run_id"] == rb["run_id"]
+    assert execute(a[0])["x"] != ra["x"]
+    other = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=3, master_seed=6))
+    assert execute(other[2])["x"] != ra["x"]
+
+
+def test_solver_exception_becomes_failed_record(toy):
+    [spec] = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=1,
+                                  options={"toy-random": {"fail_on_seed": 0}}))
+    rec = execute(spec)
+    assert rec["status"] == "failed"
+    assert rec["message"] == "ValueError: toy solver failure"
+    assert "in _minimize" in rec["traceback"]
+    assert rec["nfev"] == 20  # what it evaluated before failing is still counted
+    json.dumps(rec, allow_nan=False)
+
+
+def test_objective_exception_becomes_failed_record(toy):
+    [spec] = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=1, params={"fail_above": 4.0}))
+    rec = execute(spec)
+    assert rec["status"] == "failed" and "objective exploded" in rec["message"]
+
+
+def test_record_has_the_published_keys(toy):
+    from pkmbench.runner import RECORD_KEYS
+
+    [spec] = plan(BenchmarkConfig("toy-constrained", ["toy-random"], seeds=1))
+    rec = execute(spec)
+    assert tuple(rec) == RECORD_KEYS
+    assert rec["feasible"] is True and rec["violation"] == 0.0
+    assert rec["nfev"] == 200 and rec["wall_s"] >= rec["objective_s"] > 0
+    assert pkmbench.get_problem("toy-constrained").evaluate(rec["x"]).f[0] == rec["fun"]
+
+
+def test_infeasible_only_run_reports_least_violation(toy):
+    [spec] = plan(BenchmarkConfig("toy-constrained", ["toy-random"], seeds=1, params={"rhs": 4.0},
+                                  budget=20))
+    rec = execute(spec)
+    assert rec["feasible"] is False and rec["fun"] is None and rec["violation"] > 0
+    assert rec["trace"] == []
+    p = pkmbench.get_problem("toy-constrained", rhs=4.0)
+    assert p.evaluate(rec["x"]).violation[0] == pytest.approx(rec["violation"])
+
+
+def test_minimize_returns_scipy_like_result(toy):
+    res = pkmbench.minimize("toy-sphere", "toy-random", budget=50, seed=3)
+    assert isinstance(res, OptimizeResult)
+    assert res.nfev == 50 and res.success and res.status == 0
+    assert res.fun == res.history[-1][1]
+    assert set(res) >= {"x", "fun", "nfev", "nit", "success", "status", "message", "history"}
+
+
+def test_config_rejects_bad_counts():
+    with pytest.raises(ConfigError, match="--seeds 0"):
+        BenchmarkConfig("crc-eai", ["paper-pso"], seeds=0)
+    with pytest.raises(ConfigError, match="--budget -5"):
+        BenchmarkConfig("crc-eai", ["paper-pso"], budget=-5)
