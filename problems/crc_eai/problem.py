@@ -48,6 +48,7 @@ class CrcEai(Problem):
                        doc="C-joint stroke limit, same unit as S (None: sqrt(3) b)"),
     }
     report_keys: ClassVar[tuple[str, ...]] = ("eta1", "eta2")
+    studies: ClassVar[dict[str, Any]] = {}
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -123,3 +124,12 @@ class CrcEai(Problem):
         from .published import reference_for
 
         return reference_for(self)
+
+
+def _attach_studies() -> None:
+    from .studies import STUDIES
+
+    CrcEai.studies = STUDIES
+
+
+_attach_studies()

@@ -1,0 +1,237 @@
+"""The paper's studies for crc-eai: EAI maps (Fig. 5), workspace (Fig. 6), Monte Carlo (Fig. 8)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pkmbench import ConfigError, Param
+from pkmbench.study import Study
+
+from .model import evaluate_points, home_z
+from .workspace import full_points, paper_points
+
+__all__ = ["STUDIES", "eai_planes", "reachable_grid", "parse_floats"]
+
+CASE_STUDY = "0.7853981633974483,0.5,0.3,0.5"
+
+
+def parse_floats(text: str, what: str, n: int | None = None) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"{what} {text!r} is not a comma-separated list of numbers") from None
+    if not vals or (n is not None and len(vals) != n):
+        raise ConfigError(f"{what} {text!r}: expected {n or 'one or more'} comma-separated numbers")
+    return vals
+
+
+def _scaled(design: str, d_max: float) -> tuple[np.ndarray, float]:
+    alpha, a, b, l = parse_floats(design, "design", 4)
+    return np.array([[alpha]]), np.array([[a / d_max]]), np.array([[b / d_max]]), np.array([[l / d_max]]), (a, b, l)
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def eai_planes(design: str, d_max: float, s_max: float, w1s: list[float], heights: list[float],
+               grid: int, extent: float, errors: Any) -> dict[str, Any]:
+    """EAI on horizontal planes (absolute heights, metres), NaN where unreachable."""
+    alpha, a, b, l, _ = _scaled(design, d_max)
+    xs = np.linspace(-extent, extent, grid)
+    X, Y = np.meshgrid(xs, xs)
+    px, py = (X.ravel() / d_max)[None, :], (Y.ravel() / d_max)[None, :]
+    out: dict[str, Any] = {"x": xs, "maps": {}, "stats": []}
+    for z in heights:
+        res = evaluate_points(alpha, a, b, l, px, py, np.full_like(px, z / d_max),
+                              np.array([[s_max / d_max]]), errors)
+        ok = res.feasible[0]
+        r = np.hypot(X.ravel(), Y.ravel())
+        usable = ok & (r <= d_max / 2 + 1e-12)
+        for w1 in w1s:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                eps = w1 * res.eta1[0] + (1 - w1) * res.eta2[0]
+            eps = np.where(ok, eps, np.nan)
+            out["maps"][(w1, z)] = eps.reshape(X.shape)
+            k = int(np.nanargmax(np.where(usable, eps, np.nan))) if usable.any() else None
+            out["stats"].append({
+                "w1": w1, "z": z, "reachable_fraction": float(ok.mean()),
+                "min": float(np.nanmin(eps)) if ok.any() else None,
+                "max_reachable": float(np.nanmax(eps)) if ok.any() else None,
+                "max_usable": None if k is None else float(eps[k]),
+                "argmax_usable": None if k is None else [float(X.ravel()[k]), float(Y.ravel()[k])],
+            })
+    return out
+
+
+def _eai_maps(problem: Any, out: Path, design: str, d_max: float, s_max: float, w1: str,
+              heights: str, grid: int, extent: float) -> str:
+    w1s, hs = parse_floats(w1, "w1"), parse_floats(heights, "heights")
+    if any(not 0 <= w <= 1 for w in w1s):
+        raise ConfigError(f"w1 {w1!r}: every weight must be in [0, 1]")
+    res = eai_planes(design, d_max, s_max, w1s, hs, grid, extent, problem.errors)
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(w1s), len(hs), figsize=(3.3 * len(hs), 2.9 * len(w1s)), squeeze=False)
+    t = np.linspace(0, 2 * np.pi, 200)
+    for i, w in enumerate(w1s):
+        vmax = np.nanmax([np.nanmax(res["maps"][(w, z)]) for z in hs])
+        vmin = np.nanmin([np.nanmin(res["maps"][(w, z)]) for z in hs])
+        vmax = min(vmax, vmin + 3 * (np.nanpercentile(np.concatenate([res["maps"][(w, z)].ravel() for z in hs]), 95) - vmin) + 1e-9)
+        for j, z in enumerate(hs):
+            ax = axes[i][j]
+            im = ax.imshow(res["maps"][(w, z)], origin="lower", extent=[-extent, extent, -extent, extent],
+                           vmin=vmin, vmax=vmax, cmap="viridis")
+            ax.plot(d_max / 2 * np.cos(t), d_max / 2 * np.sin(t), "w--", lw=0.8)
+            ax.set_title(f"w1={w:g}, z={z:g} m", fontsize=8)
+            ax.tick_params(labelsize=6)
+            fig.colorbar(im, ax=ax, shrink=0.8).ax.tick_params(labelsize=6)
+    fig.suptitle("EAI over the reachable part of horizontal planes (dashed: usable radius S/2)", fontsize=9)
+    fig.tight_layout()
+    png = out / "eai-maps.png"
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    with open(out / "eai-maps.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(res["stats"][0]))
+        w.writeheader()
+        for row in res["stats"]:
+            w.writerow({**row, "argmax_usable": json.dumps(row["argmax_usable"])})
+    lines = [f"EAI maps of design (alpha, a, b, l) = ({design}) m, d_max = {d_max}, s_max = {s_max}",
+             f"{'w1':>5} {'z (m)':>8} {'reach':>6} {'min':>9} {'max usable':>11}  worst usable point (m)"]
+    for r in res["stats"]:
+        lines.append(f"{r['w1']:5.2f} {r['z']:8.3f} {r['reachable_fraction']:6.2f} "
+                     f"{r['min'] or float('nan'):9.6f} {r['max_usable'] or float('nan'):11.6f}  {r['argmax_usable']}")
+    lines.append(f"wrote {png} and {out / 'eai-maps.csv'}")
+    return "\n".join(lines)
+
+
+def reachable_grid(design: str, d_max: float, s_max: float, grid: int, errors: Any) -> dict[str, Any]:
+    """Reachability (IK, strokes, no singularity) on a 3-D grid around the home position."""
+    alpha, a, b, l, (aa, bb, ll) = _scaled(design, d_max)
+    z0 = float(home_z(a, b, l)[0, 0]) * d_max
+    if ll <= abs(aa - bb):
+        raise ConfigError(f"design ({design}) has no home position (l <= |a - b|)")
+    half = 1.6 * d_max
+    xs = np.linspace(-half, half, grid)
+    zs = z0 + np.linspace(-half, half, grid)
+    X, Y, Z = np.meshgrid(xs, xs, zs, indexing="ij")
+    res = evaluate_points(alpha, a, b, l, (X.ravel() / d_max)[None], (Y.ravel() / d_max)[None],
+                          (Z.ravel() / d_max)[None], np.array([[s_max / d_max]]), errors)
+    ok = res.feasible[0].reshape(X.shape)
+    cell = (xs[1] - xs[0]) ** 2 * (zs[1] - zs[0])
+    cyl = full_points(5.0)
+    cres = evaluate_points(alpha, a, b, l, cyl[None, :, 0], cyl[None, :, 1],
+                           (z0 / d_max + cyl[None, :, 2]), np.array([[s_max / d_max]]), errors)
+    return {"xs": xs, "zs": zs, "reachable": ok, "volume": float(ok.sum() * cell), "z0": z0,
+            "usable_inside": bool(cres.feasible.all()), "usable_points": int(cyl.shape[0]),
+            "usable_reachable": int(cres.feasible.sum())}
+
+
+def _workspace(problem: Any, out: Path, design: str, d_max: float, s_max: float, grid: int) -> str:
+    res = reachable_grid(design, d_max, s_max, grid, problem.errors)
+    xs, zs, ok, z0 = res["xs"], res["zs"], res["reachable"], res["z0"]
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4))
+    mid = len(xs) // 2
+    ext_xz = [xs[0], xs[-1], zs[0], zs[-1]]
+    for ax, sec, lab in ((axes[0], ok[:, mid, :].T, "x"), (axes[1], ok[mid, :, :].T, "y")):
+        ax.imshow(sec, origin="lower", extent=ext_xz, cmap="Blues", aspect="equal", vmin=0, vmax=1.4)
+        ax.add_patch(plt.Rectangle((-d_max / 2, z0 - d_max / 3), d_max, 2 * d_max / 3, fill=False,
+                                   ec="red", lw=1.2))
+        ax.set_xlabel(f"{lab} (m)")
+        ax.set_ylabel("z (m)")
+        ax.set_title(f"section {'y' if lab == 'x' else 'x'} = 0", fontsize=9)
+    kz = int(np.argmin(np.abs(zs - z0)))
+    axes[2].imshow(ok[:, :, kz].T, origin="lower", extent=[xs[0], xs[-1], xs[0], xs[-1]], cmap="Blues",
+                   vmin=0, vmax=1.4)
+    t = np.linspace(0, 2 * np.pi, 200)
+    axes[2].plot(d_max / 2 * np.cos(t), d_max / 2 * np.sin(t), "r-", lw=1.2)
+    axes[2].set_title(f"top view at home height z0 = {z0:.3f} m", fontsize=9)
+    axes[2].set_xlabel("x (m)")
+    axes[2].set_ylabel("y (m)")
+    fig.suptitle(f"Reachable workspace (blue) and usable cylinder (red); volume {res['volume']:.4g} m^3",
+                 fontsize=10)
+    fig.tight_layout()
+    png = out / "workspace.png"
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    summary = {k: v for k, v in res.items() if k not in ("xs", "zs", "reachable")}
+    (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return (f"design ({design}) m, d_max = {d_max}, s_max = {s_max}: home z0 = {z0:.6f} m, "
+            f"reachable volume {res['volume']:.6g} m^3 (grid {grid}^3); usable cylinder reachable at "
+            f"{res['usable_reachable']} of {res['usable_points']} sampled points\nwrote {png}")
+
+
+def _montecarlo(problem: Any, out: Path, designs: str, n: int, seed: int, S_mm: float) -> str:
+    from .montecarlo import simulate
+
+    offsets = problem.offsets
+    rows = []
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for k, text in enumerate(designs.split(";")):
+        x = parse_floats(text, "design", 4)
+        ev = problem.evaluate(x)
+        if not ev.feasible[0]:
+            raise ConfigError(f"design ({text}) is infeasible; the simulation needs a feasible design")
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
+        r = simulate(x, offsets, S=S_mm, n=n, rng=rng, errors=problem.errors)
+        rows.append({"design": text, "f": float(ev.f[0]), "mean_max_dp_mm": r["mean_max_dp_mm"],
+                     "mean_max_dtheta_rad": r["mean_max_dtheta_rad"], "n": n, "seed": seed})
+        axes[0].hist(r["dp"], bins=60, alpha=0.5, label=text)
+        axes[1].hist(r["dtheta"], bins=60, alpha=0.5, label=text)
+    axes[0].set_xlabel("max position error over the points (mm)")
+    axes[1].set_xlabel("max orientation error over the points (rad)")
+    for ax in axes:
+        ax.set_ylabel("error sets")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Monte Carlo pose errors, {n} error sets, S = {S_mm} mm", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "montecarlo.png", dpi=120)
+    plt.close(fig)
+    with open(out / "montecarlo.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = [f"Monte Carlo accuracy ({n} error sets per design, S = {S_mm} mm, seed {seed}, "
+             f"{problem.params['workspace']} points)",
+             f"{'design':<34} {'f':>9} {'mean max dp (mm)':>17} {'mean max dtheta (rad)':>22}"]
+    lines += [f"{r['design']:<34} {r['f']:9.6f} {r['mean_max_dp_mm']:17.4f} {r['mean_max_dtheta_rad']:22.4f}"
+              for r in rows]
+    lines.append(f"wrote {out / 'montecarlo.csv'} and {out / 'montecarlo.png'}")
+    return "\n".join(lines)
+
+
+_DESIGN = Param(CASE_STUDY, str, doc="alpha (rad), a, b, l (m), comma-separated")
+STUDIES = {
+    "eai-maps": Study(
+        "EAI over horizontal planes for several w1 (paper Fig. 5); PNG grid and CSV of extrema",
+        _eai_maps,
+        {"design": _DESIGN, "d_max": Param(0.2, float, 0.0, open_low=True, doc="actuator stroke (m)"),
+         "s_max": Param(0.1, float, 0.0, open_low=True, doc="C-joint stroke (m)"),
+         "w1": Param("0,0.3,0.6,1", str, doc="weights, comma-separated"),
+         "heights": Param("-0.358,-0.458,-0.558", str, doc="plane heights z (m)"),
+         "grid": Param(121, int, 11, 1001, doc="grid points per axis"),
+         "extent": Param(0.13, float, 0.0, open_low=True, doc="half-width of the maps (m)")}),
+    "workspace": Study(
+        "reachable workspace and usable cylinder of a design (paper Fig. 6); PNG and JSON",
+        _workspace,
+        {"design": _DESIGN, "d_max": Param(0.2, float, 0.0, open_low=True),
+         "s_max": Param(0.1, float, 0.0, open_low=True), "grid": Param(61, int, 11, 301)}),
+    "monte-carlo": Study(
+        "Monte Carlo mean max position/orientation errors of designs (paper Fig. 8), seeded",
+        _montecarlo,
+        {"designs": Param("0.8770,5.0,2.9674,2.7805;0.5,4.0,3.0,2.0", str,
+                          doc="designs (alpha, a/S, b/S, l/S), ';'-separated"),
+         "n": Param(10_000, int, 1, doc="error sets"), "seed": Param(0, int, 0),
+         "S_mm": Param(100.0, float, 0.0, open_low=True, doc="stroke S in mm")}),
+}

@@ -1,0 +1,292 @@
+"""crc-eai: the spec's check values, model properties, diagnostics and the paper's studies."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import pkmbench
+from pkmbench_problems.crc_eai.model import Errors, evaluate_points
+from pkmbench_problems.crc_eai.reference import f_reference, limb_geometry, singular_values
+from pkmbench_problems.crc_eai.workspace import full_points, paper_points
+
+from conftest import invoke
+
+CASE = (np.pi / 4, 0.5, 0.3, 0.5)  # metres
+CHECK_POINTS = [
+    ((0, 0, -0.458258), (0.925442, 0.925442, 0.713994), (0, 0, 0), (0, 0, 0)),
+    ((0.05, 0, -0.558258), (0.998824, 0.861472, 0.671531), (0.092570, 0.112860, 0.112860),
+     (0, 0.043301, -0.043301)),
+    ((0, 0.05, -0.358258), (0.981986, 0.872431, 0.771124), (-0.092569, -0.115128, -0.067982),
+     (-0.05, 0.025, 0.025)),
+]
+F_CHECKS = [
+    ((0.8770, 5.0, 2.9674, 2.7805), (1.109986, 1.028026, 0.973386)),
+    ((np.pi / 4, 2.5, 1.5, 2.5), (1.622283, 1.309228, 1.100525)),
+    ((1.0, 3.0, 2.0, 3.0), (1.557738, 1.256331, 1.055393)),
+    ((0.5, 4.0, 3.0, 2.0), (1.447567, 1.178899, 0.999787)),
+    ((1.2, 2.0, 1.5, 1.2), (1.569417, 1.290062, 1.103825)),
+]
+F_FULL = [((0.8770, 5.0, 2.9674, 2.7805), (1.202067, 1.119592, 1.064608)),
+          ((0.5, 4.0, 3.0, 2.0), (1.447567, 1.178899, 0.999787))]
+INFEASIBLE = (0.3, 1.6, 4.5, 2.0)
+
+
+def _one(x, p, s_max=10.0):
+    col = lambda v: np.array([[float(v)]])  # noqa: E731
+    return evaluate_points(*(col(v) for v in x), col(p[0]), col(p[1]), col(p[2]), col(s_max))
+
+
+@pytest.mark.parametrize("p, sigma, d, s", CHECK_POINTS)
+def test_check_values_singular_values_and_ik(p, sigma, d, s):
+    res = _one(CASE, p)
+    assert res.sigma().ravel() == pytest.approx(sigma, abs=1e-6)
+    assert res.d.ravel() == pytest.approx(d, abs=1e-6)
+    assert res.s.ravel() == pytest.approx(s, abs=1e-6)
+    ref = singular_values(*CASE, np.array(p))
+    assert ref == pytest.approx(sigma, abs=1e-6)
+
+
+@pytest.mark.parametrize("x, values", F_CHECKS)
+def test_check_values_f_paper(x, values):
+    for w1, expected in zip((0.0, 0.6, 1.0), values):
+        assert pkmbench.get_problem("crc-eai", w1=w1).evaluate(x).f[0] == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize("x, values", F_FULL)
+def test_check_values_f_full(x, values):
+    for w1, expected in zip((0.0, 0.6, 1.0), values):
+        p = pkmbench.get_problem("crc-eai", w1=w1, workspace="full")
+        assert p.offsets.shape == (135, 3)
+        assert p.evaluate(x).f[0] == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize("w1", [0.0, 0.6, 1.0])
+def test_check_value_infeasible(w1):
+    ev = pkmbench.get_problem("crc-eai", w1=w1).evaluate(INFEASIBLE)
+    assert ev.f[0] == np.inf and ev.violation[0] > 0 and not ev.feasible[0]
+    assert f_reference(INFEASIBLE, w1) == np.inf
+
+
+def _random_designs(n, seed=0, feasible=True):
+    p = pkmbench.get_problem("crc-eai")
+    rng = np.random.default_rng(seed)
+    X = p.lower + rng.random((n, 4)) * (p.upper - p.lower)
+    if feasible:
+        X = X[p.evaluate(X).feasible]
+    return X
+
+
+def test_vectorized_equals_per_point_reference():
+    X = _random_designs(400, seed=1)[:40]
+    assert len(X) >= 20
+    f = pkmbench.get_problem("crc-eai").evaluate(X).f
+    ref = np.array([f_reference(x) for x in X])
+    np.testing.assert_allclose(f, ref, rtol=1e-10)
+
+
+def test_feasibility_agrees_with_reference_on_random_designs():
+    X = _random_designs(300, seed=2, feasible=False)
+    f = pkmbench.get_problem("crc-eai").evaluate(X).f
+    ref = np.array([f_reference(x) for x in X])
+    assert (np.isinf(f) == np.isinf(ref)).all()
+    assert np.isinf(f).any() and np.isfinite(f).any()
+
+
+def test_no_nan_and_no_floating_point_warnings_anywhere():
+    p = pkmbench.get_problem("crc-eai", workspace="full")
+    rng = np.random.default_rng(3)
+    X = p.lower + rng.random((3000, 4)) * (p.upper - p.lower)
+    edges = np.array([[0, 1.5, 1.5, 1.0], [np.pi / 2, 5, 5, 5], [0, 5, 1.2, 1.0],
+                      [np.pi / 2, 1.5, 5, 3.5], [0.5, 3.0, 3.0, 1.0]])
+    with np.errstate(all="raise"):
+        ev = p.evaluate(np.vstack([X, edges]))
+    assert not np.isnan(ev.f).any() and not np.isnan(ev.violation).any()
+    assert ((ev.violation == 0) == np.isfinite(ev.f)).all()
+    assert (ev.violation >= 0).all()
+
+
+def test_violation_grows_with_distance_from_feasible():
+    p = pkmbench.get_problem("crc-eai")
+    v = p.evaluate([[0.8, 4.0, 1.5, l] for l in (2.4, 2.0, 1.6, 1.2)]).violation  # no home below 2.5
+    assert (v > 0).all() and (np.diff(v) > 0).all()
+    v_home = p.evaluate([[0.8, 4.0, 1.5, 2.5]]).violation[0]   # exactly l = |a - b|: infeasible
+    assert v_home > 0
+
+
+def test_rotational_symmetry_of_eai_field():
+    rng = np.random.default_rng(4)
+    pts = np.column_stack([rng.uniform(-0.4, 0.4, 50), rng.uniform(-0.4, 0.4, 50), np.full(50, -2.1)])
+    x = (0.9, 4.5, 2.9, 2.8)
+    col = lambda v: np.array([[v]])  # noqa: E731
+    base = evaluate_points(*(col(v) for v in x), pts[None, :, 0], pts[None, :, 1], pts[None, :, 2], col(5.0))
+    for ang in (2 * np.pi / 3, 4 * np.pi / 3):
+        c, s = np.cos(ang), np.sin(ang)
+        r = evaluate_points(*(col(v) for v in x), (c * pts[:, 0] - s * pts[:, 1])[None],
+                            (s * pts[:, 0] + c * pts[:, 1])[None], pts[None, :, 2], col(5.0))
+        np.testing.assert_allclose(r.eta1, base.eta1, rtol=1e-11)
+        np.testing.assert_allclose(r.eta2, base.eta2, rtol=1e-11)
+
+
+def test_invariance_to_S_scaling():
+    X = _random_designs(200, seed=5)
+    a = pkmbench.get_problem("crc-eai").evaluate(X).f
+    b = pkmbench.get_problem("crc-eai", S=0.2).evaluate(X).f
+    assert np.array_equal(a, b)
+    # scaling every length of the model by k leaves the singular values unchanged
+    x, p = np.array(CASE), np.array(CHECK_POINTS[1][0])
+    k = 7.3
+    s1 = singular_values(x[0], *(x[1:] * k), p * k)
+    assert s1 == pytest.approx(CHECK_POINTS[1][1], abs=1e-6)
+
+
+def test_invariance_to_sign_of_rail_direction():
+    for x, values in F_CHECKS[:3]:
+        flipped = f_reference(x, 0.6, t_sign=-1.0)
+        assert flipped == pytest.approx(f_reference(x, 0.6, t_sign=1.0), rel=1e-12)
+        assert flipped == pytest.approx(values[1], abs=1e-6)
+    geom_p = limb_geometry(*CASE, np.array(CHECK_POINTS[1][0]), t_sign=1.0)
+    geom_m = limb_geometry(*CASE, np.array(CHECK_POINTS[1][0]), t_sign=-1.0)
+    assert [g[0] for g in geom_p] == pytest.approx([-g[0] for g in geom_m])
+
+
+def test_batch_order_and_batch_vs_single():
+    p = pkmbench.get_problem("crc-eai", workspace="full")
+    X = _random_designs(300, seed=6)
+    f = p.evaluate(X).f
+    perm = np.random.default_rng(0).permutation(len(X))
+    assert np.array_equal(p.evaluate(X[perm]).f, f[perm])
+    single = np.array([p.evaluate(x).f[0] for x in X[:25]])
+    np.testing.assert_allclose(single, f[:25], rtol=1e-12, atol=0)
+
+
+def test_parameters_and_defaults():
+    p = pkmbench.get_problem("crc-eai")
+    assert p.params["w1"] == 0.6 and p.params["workspace"] == "paper"
+    assert [v.name for v in p.variables] == ["alpha", "a/S", "b/S", "l/S"]
+    assert p.variables[0].unit == "rad" and p.upper[0] == pytest.approx(np.pi / 2)
+    assert len(paper_points()) == 13 and len(full_points()) == 135
+    assert len(pkmbench.get_problem("crc-eai", arc_step_deg=5).offsets) == 25
+    # the case study's C-joint stroke (0.1 m with S = 0.2 m) shrinks the feasible set
+    x = (0.8770, 5.0, 2.9674, 2.7805)
+    assert pkmbench.get_problem("crc-eai", S=0.2, s_max=0.1).evaluate(x).feasible[0]
+    assert not pkmbench.get_problem("crc-eai", S=0.2, s_max=0.05).evaluate(x).feasible[0]
+    with pytest.raises(pkmbench.ConfigError, match="at least one of"):
+        pkmbench.get_problem("crc-eai", dl_max=0, da_max=0, dd_max=0, db_max=0, ds_max=0)
+
+
+def test_errors_scale_singular_values():
+    x = (0.8770, 5.0, 2.9674, 2.7805)
+    base = pkmbench.get_problem("crc-eai", w1=1.0).evaluate(x).f[0]
+    doubled = pkmbench.get_problem("crc-eai", w1=1.0, dq_max=0.4, dl_max=1, da_max=1, dd_max=1,
+                                   db_max=1, ds_max=1).evaluate(x).f[0]
+    assert doubled == pytest.approx(2 * base, rel=1e-12)
+
+
+def test_diagnostics():
+    d = pkmbench.get_problem("crc-eai").diagnostics([0.8770, 5.0, 2.9674, 2.7805])
+    w = 0.6
+    assert d["fun"] == pytest.approx(1.028026, abs=1e-6)
+    assert d["eta1"] == pytest.approx(0.973386, abs=1e-6)   # w1 = 1 check value
+    assert d["eta2"] == pytest.approx(1.109986, abs=1e-6)   # w1 = 0 check value
+    assert d["fun"] <= w * d["eta1"] + (1 - w) * d["eta2"] + 1e-12
+    z0 = -np.sqrt(2.7805 ** 2 - (5 - 2.9674) ** 2)
+    assert d["z0"] == pytest.approx(z0)
+    assert d["worst_point"][2] == pytest.approx(z0 - 1 / 3)
+    assert np.hypot(*d["worst_point"][:2]) == pytest.approx(0.5)
+    assert -1 <= d["d_range"][0] <= d["d_range"][1] <= 1
+    assert d["s_range"] == pytest.approx([-0.5, 0.5])  # s = -c.p on the radius-1/2 arc
+
+
+def test_eval_cli_acceptance(capsys):
+    code, out, _ = invoke(capsys, "eval", "--problem", "crc-eai", "--json", "0.8770", "5.0", "2.9674", "2.7805")
+    d = json.loads(out)
+    assert code == 0 and round(d["fun"], 5) == 1.02803 and {"eta1", "eta2"} <= set(d)
+    code, out, _ = invoke(capsys, "eval", "--problem", "crc-eai", "--param", "workspace=full", "--json",
+                          "0.8770", "5.0", "2.9674", "2.7805")
+    assert round(json.loads(out)["fun"], 5) == 1.11959
+
+
+def test_monte_carlo_check_values_within_2_percent():
+    from pkmbench_problems.crc_eai.montecarlo import simulate
+
+    checks = [((0.8770, 5.0, 2.9674, 2.7805), 0.372, 0.1345), ((0.5, 4.0, 3.0, 2.0), 0.296, 0.119)]
+    for x, dp, dth in checks:
+        r = simulate(x, paper_points(), S=100.0, n=10_000, rng=np.random.default_rng(12))
+        assert r["mean_max_dp_mm"] == pytest.approx(dp, rel=0.02)
+        assert r["mean_max_dtheta_rad"] == pytest.approx(dth, rel=0.02)
+    again = simulate(checks[0][0], paper_points(), n=500, rng=np.random.default_rng(1))
+    assert again["mean_max_dp_mm"] == simulate(checks[0][0], paper_points(), n=500,
+                                               rng=np.random.default_rng(1))["mean_max_dp_mm"]
+
+
+def test_published_reference_only_for_paper_settings():
+    ref = pkmbench.get_problem("crc-eai").reference_results()
+    assert ref["table_v"]["paper-pso"]["best"] == 1.0277
+    assert pkmbench.get_problem("crc-eai", w1=0.5).reference_results() is None
+    # every Table IV design as printed evaluates within 5e-4 above the printed 1.0277
+    f = pkmbench.get_problem("crc-eai").evaluate([row[:4] for row in ref["table_iv"]]).f
+    assert ((f - 1.0277 > 0) & (f - 1.0277 < 5e-4)).all()
+
+
+# -- studies -----------------------------------------------------------------
+
+def test_study_eai_maps(tmp_path, capsys):
+    code, out, err = invoke(capsys, "study", "crc-eai", "eai-maps", "--arg", "grid=41", "--out", str(tmp_path))
+    assert code == 0, err
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "eai-maps.csv")))
+    assert len(rows) == 12
+    by = {(float(r["w1"]), float(r["z"])): float(r["max_usable"]) for r in rows}
+    for w in (0, 0.3, 0.6, 1):
+        # the paper: the worst EAI lies on the lowest plane
+        assert by[(w, -0.558)] > by[(w, -0.458)] > by[(w, -0.358)]
+    for z in (-0.358, -0.458, -0.558):
+        # and the EAI falls as w1 grows
+        assert by[(0, z)] > by[(0.3, z)] > by[(0.6, z)] > by[(1, z)]
+    home = [float(r["min"]) for r in rows if float(r["z"]) == -0.458 and float(r["w1"]) == 1]
+    assert home[0] == pytest.approx(0.925442, abs=1e-5)  # eta1 at home: the spec's check value
+    _assert_png(tmp_path / "eai-maps.png")
+
+
+def test_study_workspace(tmp_path, capsys):
+    code, out, _ = invoke(capsys, "study", "crc-eai", "workspace", "--arg", "grid=41", "--out", str(tmp_path))
+    assert code == 0
+    big = json.loads((tmp_path / "workspace.json").read_text())
+    assert big["usable_inside"] and big["z0"] == pytest.approx(-0.458258, abs=1e-6)
+    code, out, _ = invoke(capsys, "study", "crc-eai", "workspace", "--arg", "grid=41", "--arg", "s_max=0.05",
+                          "--out", str(tmp_path))
+    small = json.loads((tmp_path / "workspace.json").read_text())
+    assert 0 < small["volume"] < big["volume"]  # Fig. 6: the workspace shrinks with s_max
+    _assert_png(tmp_path / "workspace.png")
+
+
+def test_study_monte_carlo(tmp_path, capsys):
+    code, out, _ = invoke(capsys, "study", "crc-eai", "monte-carlo", "--arg", "n=2000", "--out", str(tmp_path))
+    assert code == 0
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "montecarlo.csv")))
+    assert float(rows[0]["mean_max_dp_mm"]) == pytest.approx(0.372, rel=0.04)
+    assert float(rows[1]["mean_max_dtheta_rad"]) == pytest.approx(0.119, rel=0.04)
+    code, _, err = invoke(capsys, "study", "crc-eai", "monte-carlo", "--arg", "designs=0.3,1.6,4.5,2.0",
+                          "--out", str(tmp_path))
+    assert code == 2 and "is infeasible" in err
+
+
+def test_study_bad_args(tmp_path, capsys):
+    code, _, err = invoke(capsys, "study", "crc-eai", "eai-map", "--out", str(tmp_path))
+    assert code == 2 and "did you mean eai-maps" in err
+    code, _, err = invoke(capsys, "study", "crc-eai", "eai-maps", "--arg", "w1=0,2", "--out", str(tmp_path))
+    assert code == 2 and "every weight must be in [0, 1]" in err
+
+
+def _assert_png(path):
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(path)
+    assert img.shape[0] > 200 and img.shape[1] > 200
+    assert img[..., :3].std() > 0.05  # not blank
