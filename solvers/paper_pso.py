@@ -26,8 +26,8 @@ class PaperPSO(Solver):
     """
 
     name: ClassVar[str] = "paper-pso"
-    description: ClassVar[str] = ("global-best PSO, paper eqs (1)-(2), w 0.9->0.4; clamp to bounds; "
-                                  "bests compared by feasibility rules")
+    description: ClassVar[str] = ("global-best PSO, paper eqs (1)-(2), w 0.9->0.4, clamped to bounds; "
+                                  "infeasible ranked by violation")
     options: ClassVar[dict[str, Param]] = {
         "n_particles": Param(30, int, 1, doc="swarm size"),
         "max_iter": Param(2000, int, 1, doc="iteration limit"),

@@ -41,7 +41,7 @@ class Constrained(Problem):
 
     name: ClassVar[str] = "toy-constrained"
     description: ClassVar[str] = "disc objective with a linear constraint; infeasible: f=inf"
-    parameters: ClassVar[dict[str, Param]] = {"rhs": Param(1.0, float, -4.0, 4.0)}
+    parameters: ClassVar[dict[str, Param]] = {"rhs": Param(1.0, float, -5.0, 5.0)}
 
     def _variables(self):
         return [Variable("x0", -2.0, 2.0), Variable("x1", -2.0, 2.0)]
