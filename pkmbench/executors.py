@@ -110,8 +110,11 @@ class DaskExecutor:
     """Submits each spec as an independent task to a Dask cluster.
 
     With ``scheduler=None`` a `LocalCluster` of ``jobs`` single-threaded worker
-    processes is started and closed by pkmbench. A task whose worker dies is not
-    retried (``allowed-failures = 0``): it gets a failed record, the rest go on.
+    processes is started and closed by pkmbench; each worker runs one task at a
+    time, and a task whose worker dies is not retried (``allowed-failures = 0``):
+    it gets a failed record, the rest go on. On an existing cluster
+    (``scheduler=ADDRESS``) the cluster's own retry policy applies; a task it gives
+    up on gets a failed record the same way.
     """
 
     name = "dask"
@@ -130,9 +133,12 @@ class DaskExecutor:
         import dask
         from distributed import Client, LocalCluster, as_completed
 
+        # a run whose worker dies is not retried (allowed-failures 0)
+        quiet = logging.getLogger("distributed")
+        old_level = quiet.level
+        quiet.setLevel(logging.CRITICAL)  # the failed record carries the reason
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                              "distributed.worker.daemon": False,
-                              "logging.distributed": "error"}):
+                              "distributed.worker.daemon": False}):
             cluster = None
             if self.scheduler:
                 client = Client(self.scheduler)
@@ -141,17 +147,31 @@ class DaskExecutor:
                                        dashboard_address=None, silence_logs=logging.ERROR)
                 client = Client(cluster)
             try:
-                futures = {
-                    client.submit(limited_task, task, spec, pure=False, key=f"pkmbench-{spec.run_id}"): spec
-                    for spec in specs
-                }
+                # back-pressure: at most one run in flight per worker thread, the next
+                # submitted as one finishes, so a dying worker holds no queued runs
+                slots = self.jobs if cluster is not None else max(1, sum(client.nthreads().values()))
+                pending = list(reversed(specs))
+                futures: dict[Any, RunSpec] = {}
+                queue = as_completed()
+
+                def submit() -> None:
+                    spec = pending.pop()
+                    fut = client.submit(limited_task, task, spec, pure=False,
+                                        key=f"pkmbench-{spec.run_id}")
+                    futures[fut] = spec
+                    queue.add(fut)
+
+                for _ in range(min(slots, len(pending))):
+                    submit()
                 try:
-                    for fut in as_completed(futures):
-                        spec = futures[fut]
+                    for fut in queue:
+                        spec = futures.pop(fut)
                         try:
                             rec = fut.result()
                         except Exception as e:  # KilledWorker, lost task, ...
                             rec = failed_record(spec, f"dask task failed: {type(e).__name__}: {e}")
+                        if pending:
+                            submit()
                         yield spec, rec
                 finally:
                     client.cancel(list(futures))
@@ -159,6 +179,7 @@ class DaskExecutor:
                 client.close()
                 if cluster is not None:
                     cluster.close()
+                quiet.setLevel(old_level)
 
 
 def make_executor(kind: str, jobs: int | str, scheduler: str | None = None) -> Any:
