@@ -45,29 +45,50 @@ def _save(fig: Any, out: Path, stem: str) -> list[Path]:
     return paths[:1]
 
 
+def _styles(n: int) -> list[dict[str, Any]]:
+    plt = _pyplot()
+    cmap = plt.get_cmap("tab20" if n > 10 else "tab10")
+    dashes = ["-", "--", "-.", ":"]
+    return [{"color": cmap(i % cmap.N), "linestyle": dashes[(i // 10) % 4]} for i in range(n)]
+
+
 def convergence(records: Sequence[dict[str, Any]], out: Path) -> list[Path]:
-    """Best-so-far feasible f against evaluations: median and interquartile band per solver."""
+    """Best-so-far feasible f against evaluations: median and interquartile band per solver.
+
+    Left: f itself. Right: f minus the best value of any run (log scale), where the
+    differences between good solvers show. Each curve stops at its runs' last evaluation.
+    """
     plt = _pyplot()
     grid = _grid(records)
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    for g in stats.group_records(records):
-        curves = np.array([best_so_far(r["trace"], grid) for r in g["runs"] if r["status"] == "ok"])
+    groups = stats.group_records(records)
+    finite = [r["fun"] for r in records if r["status"] == "ok" and r["fun"] is not None]
+    fbest = min(finite) if finite else 0.0
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    for g, style in zip(groups, _styles(len(groups))):
+        ok = [r for r in g["runs"] if r["status"] == "ok"]
+        curves = np.array([best_so_far(r["trace"], grid) for r in ok])
         if not len(curves) or np.all(np.isnan(curves)):
             continue
+        upto = grid <= max(r["nfev"] for r in ok)
         with np.errstate(all="ignore"):
-            filled = np.where(np.isnan(curves), np.inf, curves)  # no feasible yet: worst
+            filled = np.where(np.isnan(curves), np.inf, curves)  # nothing feasible yet: worst
             q1, med, q3 = np.percentile(filled, [25, 50, 75], axis=0)
-        med = np.where(np.isfinite(med), med, np.nan)
-        line, = ax.step(grid, med, where="post", label=f"{g['label']} (n={len(curves)})")
-        ax.fill_between(grid, np.where(np.isfinite(q1), q1, np.nan),
-                        np.where(np.isfinite(q3), q3, np.nan), step="post", alpha=0.2,
-                        color=line.get_color())
-    ax.set_xscale("log")
-    ax.set_xlabel("evaluations")
-    ax.set_ylabel("best feasible f so far")
-    ax.set_title("Convergence: median and interquartile range over runs")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
+        fin = lambda a: np.where(np.isfinite(a) & upto, a, np.nan)  # noqa: E731
+        for ax, shift in ((axes[0], 0.0), (axes[1], fbest)):
+            ax.step(grid, fin(med) - shift, where="post", label=f"{g['label']} (n={len(ok)})", **style)
+            ax.fill_between(grid, fin(q1) - shift, fin(q3) - shift, step="post", alpha=0.15,
+                            color=style["color"])
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel("evaluations")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("best feasible f so far")
+    axes[1].set_yscale("log")
+    axes[1].set_ylabel(f"best feasible f so far - {fbest:.6f} (best of all runs)")
+    fig.suptitle("Convergence: median (line) and interquartile range (band) over runs")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+    fig.tight_layout()
     return _save(fig, out, "convergence")
 
 

@@ -23,30 +23,31 @@ def _context(records: Sequence[dict[str, Any]], manifest: dict[str, Any]) -> str
     params = {k: v for r in records for k, v in r["params"].items()}
     varying = set(stats._varying(records, "params"))
     fixed = ", ".join(f"{k}={v}" for k, v in params.items() if k not in varying)
-    budgets = sorted({str(r.get("budget")) for r in records})
     seeds = len({r["seed"] for r in records})
     machine = manifest.get("cpu", "unknown CPU")
-    return (f"Problem {', '.join(problems)} ({fixed}); budget {'/'.join(budgets)} evaluations "
-            f"(None: the solver's own termination); {seeds} seeds; machine: {machine}, "
-            f"Python {manifest.get('python', '?')}.")
+    return (f"Problem {', '.join(problems)} ({fixed}); {seeds} seeds per solver; "
+            f"machine: {machine}, Python {manifest.get('python', '?')}.")
 
 
 def table_v(rows: Sequence[dict[str, Any]], context: str = "") -> Table:
     """The paper's Table V, one row per solver (group), with evaluations and feasibility."""
     t = Table(
         title="Table V: final values of independent runs, per solver",
-        columns=["solver", "runs", "feasible", "failed", "nfev/run", "time (s)",
+        columns=["solver", "budget", "runs", "feasible", "failed", "nfev/run", "time (s)",
                  "best", "worst", "mean", "median", "std"],
-        rows=[[r["label"], r["runs"], r["feasible_runs"], r["failed_runs"], r["nfev"],
-               r["total_time_s"], r["best"], r["worst"], r["mean"], r["median"], r["std"]]
+        rows=[[r["label"], "own" if r["budget"] is None else r["budget"], r["runs"], r["feasible_runs"],
+               r["failed_runs"], r["nfev"], r["total_time_s"], r["best"], r["worst"], r["mean"],
+               r["median"], r["std"]]
               for r in rows],
-        digits=[0, 0, 0, 0, 0, 2, 6, 6, 6, 6, 6],
+        digits=[0, 0, 0, 0, 0, 0, 2, 6, 6, 6, 6, 6],
         caption=("Final objective value f of each run (minimized); statistics over the runs "
                  "that finished with a feasible design; std with ddof = 1; time is the sum of "
-                 "the runs' wall times. " + context),
-        note="f to 6 decimals; time in seconds; nfev/run = mean evaluations per run.",
+                 "the runs' wall times; budget = evaluations allowed per run (own: the solver's own "
+                 "termination). " + context),
+        note=("f to 6 decimals; time in seconds; nfev/run = mean evaluations per run; budget = "
+              "evaluations allowed per run (own: the solver's own termination only)."),
     )
-    return t.bold_min([6, 7, 8, 9, 10])
+    return t.bold_min([7, 8, 9, 10, 11])
 
 
 def runs_tables(records: Sequence[dict[str, Any]], variables: Sequence[str] | None = None) -> list[Table]:

@@ -41,13 +41,16 @@ class Table:
         return [[fmt(v, digits[j]) for j, v in enumerate(row)] for row in self.rows]
 
     def bold_min(self, cols: Sequence[int]) -> Table:
-        """Mark the smallest value of each column in ``cols`` (ties all bold)."""
+        """Mark the smallest value of each column in ``cols``; values equal at the
+        printed precision are ties, and all of them are bold."""
+        digits = self.digits or [6] * len(self.columns)
         for j in cols:
-            vals = [r[j] for r in self.rows if isinstance(r[j], (int, float)) and r[j] is not None]
-            if not vals:
+            shown = {i: round(r[j], digits[j]) for i, r in enumerate(self.rows)
+                     if isinstance(r[j], (int, float)) and not isinstance(r[j], bool)}
+            if not shown:
                 continue
-            m = min(vals)
-            self.bold |= {(i, j) for i, r in enumerate(self.rows) if r[j] == m}
+            m = min(shown.values())
+            self.bold |= {(i, j) for i, v in shown.items() if v == m}
         return self
 
     def to_text(self) -> str:

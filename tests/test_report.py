@@ -96,7 +96,7 @@ def test_summary_tables_latex_and_published(results, capsys):
     row_a = [l for l in body.splitlines() if l.startswith("A &")][0]
     assert r"\textbf{0.500000}" in row_a and "1.000000" in row_a  # best bold, median 1
     assert f"{a['mean']:.6f}" in row_a
-    assert "caption" in tex and "toy-sphere" in tex and "seeds" in tex
+    assert "caption" in tex and "toy-sphere" in tex and "seeds" in tex and "budget" in tex
     md = (results / "table5.md").read_text()
     assert "| A |" in md and "**0.500000**" in md
     html = (results / "report.html").read_text()
