@@ -23,7 +23,8 @@ def export_iohprofiler(records: Sequence[dict[str, Any]], dest: Path) -> Path:
 
     One "function" per (problem, params) group, one "algorithm" per solver label; each
     run's best-so-far feasible trace becomes the ``evaluations raw_y`` rows of its
-    block (only improvements, as the Analyzer logger's default triggers write them).
+    block: the improvements and a last row at the run's final evaluation, as the
+    Analyzer logger's default triggers write them.
     """
     dest.mkdir(parents=True, exist_ok=True)
     groups = stats.group_records(records)
@@ -44,6 +45,8 @@ def export_iohprofiler(records: Sequence[dict[str, Any]], dest: Path) -> Path:
             lines.append("evaluations raw_y")
             for nfev, f in r["trace"]:
                 lines.append(f"{int(nfev)} {f:.17g}")
+            if r["trace"] and r["nfev"] > r["trace"][-1][0]:  # as ioh: a last row at the run's end
+                lines.append(f"{int(r['nfev'])} {r['trace'][-1][1]:.17g}")
             best = ({"evals": int(r["trace"][-1][0]), "y": r["trace"][-1][1], "x": r["x"]}
                     if r["trace"] else {"evals": r["nfev"], "y": None, "x": r["x"]})
             meta_runs.append({"instance": k, "seed": r["seed"], "evals": int(r["nfev"]), "best": best})
@@ -51,10 +54,9 @@ def export_iohprofiler(records: Sequence[dict[str, Any]], dest: Path) -> Path:
         index = {
             "version": __version__, "suite": "pkmbench", "function_id": fid,
             "function_name": fname, "maximization": False,
-            "algorithm": {"name": g["label"], "info": json.dumps(g["options"], sort_keys=True)},
+            "algorithm": {"name": g["label"], "info": json.dumps(
+                {"options": g["options"], "params": g["params"], "budget": g["budget"]}, sort_keys=True)},
             "attributes": ["evaluations", "raw_y"],
-            "experiment_attributes": [{"params": json.dumps(g["params"], sort_keys=True)},
-                                      {"budget": str(g["budget"])}],
             "scenarios": [{"dimension": dim, "path": data_rel, "runs": meta_runs}],
         }
         (algo_dir / f"IOHprofiler_f{fid}_{fname}.json").write_text(json.dumps(index, indent=1))

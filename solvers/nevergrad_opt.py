@@ -130,22 +130,15 @@ class NevergradNGOpt(NevergradSolver):
     default_budget: ClassVar[int | None] = 1_500
 
 
-class NevergradCMA(NevergradSolver):
-    name: ClassVar[str] = "nevergrad-cma"
-    description: ClassVar[str] = "nevergrad CMA-ES, batches of 30; infeasible: penalty 1e12(1+violation)"
-    optimizer: ClassVar[str] = "CMA"
-    default_budget: ClassVar[int | None] = 6_000
+def _variant(cls_name: str, name: str, optimizer: str, budget: int, what: str) -> type[NevergradSolver]:
+    """A registered subclass of `NevergradSolver` for one nevergrad optimizer."""
+    return type(cls_name, (NevergradSolver,), {
+        "name": name, "optimizer": optimizer, "default_budget": budget, "__module__": __name__,
+        "description": f"nevergrad {what}, batches of 30; infeasible: penalty 1e12(1+violation)",
+        "__doc__": f"nevergrad's {optimizer} through batched ask/tell (see `NevergradSolver`).",
+    })
 
 
-class NevergradDE(NevergradSolver):
-    name: ClassVar[str] = "nevergrad-de"
-    description: ClassVar[str] = "nevergrad TwoPointsDE, batches of 30; infeasible: penalty 1e12(1+violation)"
-    optimizer: ClassVar[str] = "TwoPointsDE"
-    default_budget: ClassVar[int | None] = 6_000
-
-
-class NevergradPSO(NevergradSolver):
-    name: ClassVar[str] = "nevergrad-pso"
-    description: ClassVar[str] = "nevergrad PSO, batches of 30; infeasible: penalty 1e12(1+violation)"
-    optimizer: ClassVar[str] = "PSO"
-    default_budget: ClassVar[int | None] = 6_000
+NevergradCMA = _variant("NevergradCMA", "nevergrad-cma", "CMA", 6_000, "CMA-ES")
+NevergradDE = _variant("NevergradDE", "nevergrad-de", "TwoPointsDE", 6_000, "TwoPointsDE")
+NevergradPSO = _variant("NevergradPSO", "nevergrad-pso", "PSO", 6_000, "PSO")

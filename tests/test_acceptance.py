@@ -40,3 +40,24 @@ def test_all_solvers_complete_without_failure(tmp_path):
     assert all(r["budget"] is None or r["nfev"] <= r["budget"] for r in recs)
     assert res.stderr == ""  # no library noise
     assert "22 runs (0 failed)" in res.stdout
+
+
+def test_sweep_table_vi(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    code, text, err = invoke(capsys, "sweep", "--problem", "crc-eai", "--solvers", "paper-pso", "--sweep",
+                             "w1=0,0.5,1", "--seeds", "2", "--no-plots", "--out", str(out))
+    assert code == 0, err
+    import csv
+
+    rows = list(csv.DictReader(open(out / "table6.csv")))
+    assert [float(r["w1"]) for r in rows] == [0.0, 0.5, 1.0]
+    by = {float(r["w1"]): r for r in rows}
+    # eps = eta2 at w1 = 0 and eta1 at w1 = 1, so f equals those maxima there
+    assert float(by[0.0]["f"]) == float(by[0.0]["max eta2"])
+    assert float(by[1.0]["f"]) == float(by[1.0]["max eta1"])
+    # and f falls as the weight moves to eta1 (eta1 < eta2 everywhere)
+    assert float(by[0.0]["f"]) > float(by[0.5]["f"]) > float(by[1.0]["f"])
+    assert "Table VI" in text
+    code, _, err = invoke(capsys, "sweep", "--problem", "crc-eai", "--solvers", "paper-pso", "--sweep",
+                          "w1=0,2", "--out", str(tmp_path / "bad"))
+    assert code == 2 and "w1: 2.0 is not accepted" in err and not (tmp_path / "bad").exists()

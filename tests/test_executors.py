@@ -39,28 +39,23 @@ def test_serial_processes_and_dask_give_identical_records(toy):
     assert all(r["status"] == "ok" for r in serial)
 
 
+FAULTS = {
+    "raise": ({"fail_on_seed": 2}, {"processes": "toy solver failure", "dask": "toy solver failure"}),
+    "kill": ({"kill_on_seed": 2}, {"processes": "worker process died (exit code -9)", "dask": "KilledWorker"}),
+}
+
+
 @pytest.mark.parametrize("kind", ["processes", "dask"])
-def test_raising_task_fails_alone(toy, kind):
+@pytest.mark.parametrize("fault", sorted(FAULTS))
+def test_a_raising_task_or_killed_worker_fails_alone(toy, kind, fault):
+    option, messages = FAULTS[fault]
     specs = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=4, budget=60,
-                                 options={"toy-random": {"fail_on_seed": 2}}))
+                                 options={"toy-random": option}))
     ex = ProcessExecutor(2) if kind == "processes" else DaskExecutor(2)
     recs = {r["seed"]: r for r in _collect(ex, specs)}
     assert len(recs) == 4
-    assert recs[2]["status"] == "failed" and "toy solver failure" in recs[2]["message"]
+    assert recs[2]["status"] == "failed" and messages[kind] in recs[2]["message"]
     assert all(recs[k]["status"] == "ok" and recs[k]["nfev"] == 60 for k in (0, 1, 3))
-
-
-@pytest.mark.parametrize("kind", ["processes", "dask"])
-def test_killed_worker_fails_alone(toy, kind):
-    specs = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=4, budget=60,
-                                 options={"toy-random": {"kill_on_seed": 1}}))
-    ex = ProcessExecutor(2) if kind == "processes" else DaskExecutor(2)
-    recs = {r["seed"]: r for r in _collect(ex, specs)}
-    assert len(recs) == 4
-    assert recs[1]["status"] == "failed"
-    assert ("worker process died (exit code -9)" in recs[1]["message"] if kind == "processes"
-            else "KilledWorker" in recs[1]["message"])
-    assert all(recs[k]["status"] == "ok" for k in (0, 2, 3))
 
 
 def test_make_executor_choices():

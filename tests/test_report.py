@@ -132,7 +132,8 @@ def test_iohprofiler_export_reads_back(results):
     for r in ok:
         b = by[(r["solver"], r["seed"])]
         assert b["evals"] == r["nfev"] and b["dimension"] == 4
-        assert [list(t) for t in b["trace"]] == r["trace"]
+        assert [list(t) for t in b["trace"][: len(r["trace"])]] == r["trace"]
+        assert b["trace"][-1] == (r["nfev"], r["trace"][-1][1])  # the run's last evaluation
     index = json.loads(next(dest.glob("A/IOHprofiler_f*.json")).read_text())
     assert index["maximization"] is False and index["attributes"] == ["evaluations", "raw_y"]
     csv_path = export_csv(recs, results / "traces.csv")
@@ -177,3 +178,25 @@ def test_sweep_table(tmp_path):
     rows = (tmp_path / "table6.csv").read_text().splitlines()
     assert rows[0] == "solver,w1,alpha,a/S,b/S,l/S,f,max eta1,max eta2"
     assert rows[1].startswith("paper-pso,0.0,1.0,-2.0,0.5,3.0,1.1,0.9,1.2")
+
+
+def test_iohprofiler_index_has_the_ioh_loggers_layout(results, tmp_path):
+    import ioh
+
+    f = ioh.get_problem(1, instance=1, dimension=4)
+    log = ioh.logger.Analyzer(root=str(tmp_path / "ioh"), folder_name="ref", algorithm_name="rs")
+    f.attach_logger(log)
+    for x in np.random.default_rng(0).uniform(-5, 5, (5, 4)):
+        f(x)
+    f.reset()
+    log.close()
+    theirs = json.loads(next((tmp_path / "ioh" / "ref").glob("*.json")).read_text())
+    dest = export_iohprofiler(ResultsStore(results).records(), tmp_path / "ours")
+    ours = json.loads(next(dest.glob("A/*.json")).read_text())
+    assert set(ours) == set(theirs)
+    assert set(ours["scenarios"][0]) == set(theirs["scenarios"][0])
+    assert set(ours["scenarios"][0]["runs"][0]) >= set(theirs["scenarios"][0]["runs"][0])
+    assert set(ours["scenarios"][0]["runs"][0]["best"]) == set(theirs["scenarios"][0]["runs"][0]["best"])
+    their_dat = (tmp_path / "ioh" / "ref" / theirs["scenarios"][0]["path"]).read_text().splitlines()
+    our_dat = (dest / "A" / ours["scenarios"][0]["path"]).read_text().splitlines()
+    assert our_dat[0] == their_dat[0] == "evaluations raw_y"
