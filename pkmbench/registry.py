@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import traceback
 from collections.abc import Callable, Iterator
 from typing import Any, Generic, TypeVar
@@ -29,6 +30,8 @@ class Registry(Generic[T]):
         self._pending: dict[str, Any] = {}  # name -> importlib.metadata.EntryPoint
         self.failures: dict[str, str] = {}
         self._discovered = False
+        # lookups may come from several threads (a Dask worker runs several tasks at once)
+        self._lock = threading.RLock()
 
     # -- registration ------------------------------------------------------
     def register(self, cls: type[T] | None = None, *, name: str | None = None) -> Any:
@@ -51,14 +54,21 @@ class Registry(Generic[T]):
     def _discover(self) -> None:
         if self._discovered:
             return
-        self._discovered = True
-        from importlib.metadata import entry_points  # lazily: costs ~10 ms
+        with self._lock:
+            if self._discovered:
+                return
+            from importlib.metadata import entry_points  # lazily: costs ~10 ms
 
-        for ep in entry_points(group=self.group):
-            if ep.name not in self._classes and ep.name not in self._pending:
-                self._pending[ep.name] = ep
+            for ep in entry_points(group=self.group):
+                if ep.name not in self._classes and ep.name not in self._pending:
+                    self._pending[ep.name] = ep
+            self._discovered = True  # only once complete: other threads wait on the lock
 
     def _load(self, name: str) -> type[T] | None:
+        with self._lock:
+            return self._load_locked(name)
+
+    def _load_locked(self, name: str) -> type[T] | None:
         ep = self._pending.pop(name, None)
         if ep is None:
             return self._classes.get(name)
@@ -77,10 +87,11 @@ class Registry(Generic[T]):
 
     def reset(self) -> None:
         """Forget entry-point discoveries (classes registered by hand are dropped too)."""
-        self._classes.clear()
-        self._pending.clear()
-        self.failures.clear()
-        self._discovered = False
+        with self._lock:
+            self._classes.clear()
+            self._pending.clear()
+            self.failures.clear()
+            self._discovered = False
 
     # -- lookup ------------------------------------------------------------
     def names(self) -> list[str]:

@@ -14,7 +14,7 @@ import numpy as np
 from pkmbench import Param, Solver
 from pkmbench.constraints import penalty
 
-__all__ = ["PyswarmsPSO", "import_pyswarms", "isolated_global_rng"]
+__all__ = ["PyswarmsPSO", "import_pyswarms", "isolated_global_rng", "with_end_inertia"]
 
 
 def import_pyswarms() -> Any:
@@ -71,6 +71,19 @@ def isolated_global_rng(seed: int) -> Iterator[None]:
         np.random.set_state(state)
 
 
+def with_end_inertia(handler: Any, w_end: float) -> Any:
+    """pyswarms' options handler, told the final inertia.
+
+    ``GlobalBestPSO.optimize`` calls its handler without ``end_opts``, so
+    ``lin_variation`` would always end at its built-in 0.4; this passes ``w_end``.
+    """
+
+    def call(start_opts: dict[str, float], **kwargs: Any) -> dict[str, float]:
+        return handler(start_opts, end_opts={"w": w_end}, **kwargs)
+
+    return call
+
+
 class PyswarmsPSO(Solver):
     """pyswarms' GlobalBestPSO: 30 particles, c1 = c2 = 2, inertia 0.9 -> 0.4 linearly.
 
@@ -114,6 +127,6 @@ class PyswarmsPSO(Solver):
                 velocity_clamp=(-vmax, vmax), bh_strategy="nearest", vh_strategy="zero",
                 oh_strategy={"w": "lin_variation"},
             )
-            opt.oh.end_opts = {"w": o["w_end"]}
+            opt.oh = with_end_inertia(opt.oh, o["w_end"])
             opt.optimize(cost, iters=iters, verbose=False)
         return {"nit": iters, "message": f"completed {iters} iterations"}

@@ -193,3 +193,13 @@ def test_config_rejects_bad_counts():
         BenchmarkConfig("crc-eai", ["paper-pso"], seeds=0)
     with pytest.raises(ConfigError, match="--budget -5"):
         BenchmarkConfig("crc-eai", ["paper-pso"], budget=-5)
+
+
+def test_registry_lookups_are_thread_safe(toy):
+    from concurrent.futures import ThreadPoolExecutor
+
+    pkmbench.problems.reset()
+    pkmbench.solvers.reset()
+    with ThreadPoolExecutor(8) as pool:
+        names = list(pool.map(lambda _: pkmbench.get_problem("toy-sphere").name, range(32)))
+    assert names == ["toy-sphere"] * 32

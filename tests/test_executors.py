@@ -89,3 +89,16 @@ def test_ctrl_c_keeps_finished_runs_and_resumes_to_the_same_summary(toy, tmp_pat
     b = json.loads((out / "summary.json").read_text())["solvers"]["toy-random"]
     for key in ("best", "worst", "mean", "median", "std", "nfev", "feasible_runs", "runs", "best_x"):
         assert a[key] == b[key], key
+
+
+def test_dask_on_an_existing_cluster_by_address(toy):
+    import logging
+
+    from distributed import LocalCluster
+
+    specs = plan(BenchmarkConfig("toy-sphere", ["toy-random"], seeds=3, budget=60))
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster:
+        recs = _collect(DaskExecutor(1, scheduler=cluster.scheduler_address), specs)
+        assert len(cluster.scheduler.workers) == 1  # pkmbench left the user's cluster running
+    assert _strip(recs) == _strip(_collect(SerialExecutor(), specs))

@@ -119,6 +119,18 @@ def test_pyswarms_survives_an_all_infeasible_first_swarm(toy):
     assert rec["status"] == "ok" and rec["feasible"] and 7.605 - 1e-9 <= rec["fun"] <= 8.0 + 1e-9
 
 
+def test_pyswarms_inertia_runs_linearly_to_w_end():
+    from pkmbench_solvers.pyswarms_pso import import_pyswarms, with_end_inertia
+
+    import_pyswarms()
+    from pyswarms.backend.handlers import OptionsHandler
+
+    oh = with_end_inertia(OptionsHandler(strategy={"w": "lin_variation"}), 0.2)
+    start = {"w": 0.9, "c1": 2.0, "c2": 2.0}
+    ws = [oh(start, iternow=i, itermax=100)["w"] for i in (0, 50, 100)]
+    assert ws == pytest.approx([0.9, 0.55, 0.2])
+
+
 # -- nevergrad ---------------------------------------------------------------
 
 def test_numpy_compat_shim_for_ngopt_metamodel():
