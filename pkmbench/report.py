@@ -100,21 +100,32 @@ def sweep_table(records: Sequence[dict[str, Any]], variables: Sequence[str] | No
 
 def statistics(records: Sequence[dict[str, Any]], target: float | None = None,
                alpha: float = 0.05) -> dict[str, Any]:
-    """Mann-Whitney U (two-sided, Holm-corrected), mean ranks, success rate and ERT."""
+    """Mann-Whitney U (two-sided, Holm-corrected) and mean ranks, success rate and ERT.
+
+    Solvers are compared only within one parameter set (runs of a sweep optimize
+    different objectives); ``comparisons`` has one entry per parameter set that has
+    two or more solvers. ``ert`` (with a target) covers every group.
+    """
     groups = stats.group_records(records)
-    samples = {g["label"]: stats.finals(g["runs"]) for g in groups}
-    pairs = stats.pairwise_mannwhitney(samples)
-    ranks = stats.mean_ranks(samples)
-    best = min(ranks, key=ranks.get) if ranks else None
-    tied = []
-    for label in ranks:
-        if label == best:
+    by_params: dict[str, list[dict[str, Any]]] = {}
+    for g in groups:
+        by_params.setdefault(json.dumps([g["problem"], g["params"]], sort_keys=True), []).append(g)
+    comparisons = []
+    for key, gs in by_params.items():
+        if len(gs) < 2:
             continue
-        pair = next((p for p in pairs if {p["a"], p["b"]} == {label, best}), None)
-        if pair is not None and pair["p_holm"] >= alpha:
-            tied.append(label)
-    out: dict[str, Any] = {"alpha": alpha, "pairs": pairs, "mean_ranks": ranks, "best": best,
-                           "not_significantly_worse": tied}
+        samples = {g["label"]: stats.finals(g["runs"]) for g in gs}
+        pairs = stats.pairwise_mannwhitney(samples)
+        ranks = stats.mean_ranks(samples)
+        best = min(ranks, key=ranks.get) if ranks else None
+        tied = []
+        for label in ranks:
+            pair = next((p for p in pairs if {p["a"], p["b"]} == {label, best}), None)
+            if label != best and pair is not None and pair["p_holm"] >= alpha:
+                tied.append(label)
+        comparisons.append({"problem": gs[0]["problem"], "params": gs[0]["params"], "pairs": pairs,
+                            "mean_ranks": ranks, "best": best, "not_significantly_worse": tied})
+    out: dict[str, Any] = {"alpha": alpha, "comparisons": comparisons}
     if target is not None:
         out["target"] = target
         out["ert"] = {g["label"]: stats.ert([r for r in g["runs"] if r["status"] == "ok"], target)
@@ -194,7 +205,9 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
     if ref is not None:
         tables["published"] = ref
     st = statistics(records, target)
-    tables["stats"] = _stats_table(st)
+    stats_table = _stats_table(st)
+    if stats_table is not None:
+        tables["stats"] = stats_table
     md, tex = [], []
     for name, t in tables.items():
         (out / f"{name}.csv").write_text(t.to_csv())
@@ -223,27 +236,34 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
         text += ["", ref.to_text()]
     if sw is not None:
         text += ["", sw.to_text()]
-    text += ["", tables["stats"].to_text()]
+    if stats_table is not None:
+        text += ["", stats_table.to_text()]
     return "\n".join(text)
 
 
-def _stats_table(st: dict[str, Any]) -> Table:
+def _stats_table(st: dict[str, Any]) -> Table | None:
+    ert = st.get("ert", {})
     rows = []
-    for label, rank in sorted(st["mean_ranks"].items(), key=lambda kv: kv[1]):
-        mark = "best" if label == st["best"] else ("≈ best" if label in st["not_significantly_worse"] else "")
-        row = [label, rank, mark]
-        if "ert" in st:
-            e = st["ert"][label]
-            row += [e["success_rate"], e["ert"]]
-        rows.append(row)
-    cols = ["solver", "mean rank", "vs best"]
-    digits = [0, 2, 0]
-    if "ert" in st:
+    for comp in st["comparisons"]:
+        for label, rank in sorted(comp["mean_ranks"].items(), key=lambda kv: kv[1]):
+            mark = ("best" if label == comp["best"]
+                    else ("≈ best" if label in comp["not_significantly_worse"] else ""))
+            rows.append([label, rank, mark] + ([ert[label]["success_rate"], ert[label]["ert"]] if ert else []))
+    compared = {r[0] for r in rows}
+    for label, e in ert.items():  # groups without a competitor still get their ERT
+        if label not in compared:
+            rows.append([label, None, "", e["success_rate"], e["ert"]])
+    if not rows:
+        return None
+    cols, digits = ["solver", "mean rank", "vs best"], [0, 2, 0]
+    if ert:
         cols += ["success rate", "ERT (evals)"]
         digits += [2, 0]
     note = (f"Pairwise two-sided Mann-Whitney U on final values, Holm-corrected at alpha = "
-            f"{st['alpha']}; '≈ best' = not significantly worse than the best mean rank.")
-    if "ert" in st:
-        note += f" Target f <= {st['target']}."
-    return Table(title="Ranking and statistical comparison", columns=cols, rows=rows,
-                 digits=digits, note=note)
+            f"{st['alpha']}, between solvers on the same problem parameters; '≈ best' = not "
+            f"significantly worse than the best mean rank.")
+    if ert:
+        note += (f" Target f <= {st['target']}; ERT = evaluations of all runs until success or their "
+                 f"end, divided by the successes.")
+    return Table(title="Ranking and statistical comparison", columns=cols, rows=rows, digits=digits,
+                 note=note)

@@ -58,6 +58,18 @@ def test_sweep_table_vi(tmp_path, capsys):
     # and f falls as the weight moves to eta1 (eta1 < eta2 everywhere)
     assert float(by[0.0]["f"]) > float(by[0.5]["f"]) > float(by[1.0]["f"])
     assert "Table VI" in text
+    # Fig. 8 from the sweep's designs: one Monte Carlo row per w1, seeded, so repeatable
+    code, text, err = invoke(capsys, "study", "crc-eai", "fig8", "--arg", f"results={out}", "--arg", "n=400",
+                             "--out", str(tmp_path / "fig8"))
+    assert code == 0, err
+    fig8 = list(csv.DictReader(open(tmp_path / "fig8" / "fig8-pose-errors.csv")))
+    assert [float(r["w1"]) for r in fig8] == [0.0, 0.5, 1.0]
+    assert [float(r["f"]) for r in fig8] == [float(by[w]["f"]) for w in (0.0, 0.5, 1.0)]
+    assert all(0.1 < float(r["mean_max_dp_mm"]) < 1.0 for r in fig8)
+    assert (tmp_path / "fig8" / "fig8-pose-errors.png").exists()
+    code, _, err = invoke(capsys, "study", "crc-eai", "fig8", "--arg", f"results={tmp_path / 'none'}",
+                          "--out", str(tmp_path / "fig8"))
+    assert code == 2 and "needs feasible crc-eai runs for at least two w1 values" in err
     code, _, err = invoke(capsys, "sweep", "--problem", "crc-eai", "--solvers", "paper-pso", "--sweep",
                           "w1=0,2", "--out", str(tmp_path / "bad"))
     assert code == 2 and "w1: 2.0 is not accepted" in err and not (tmp_path / "bad").exists()

@@ -83,6 +83,11 @@ def test_summary_tables_latex_and_published(results, capsys):
     assert a["std"] == pytest.approx(np.std([1.0, 3.0, 0.5], ddof=1))
     assert b["failed_runs"] == 1 and b["feasible_runs"] == 3 and b["runs"] == 4
     assert summary["statistics"]["ert"]["A"]["ert"] == pytest.approx(65.0)
+    [comp] = summary["statistics"]["comparisons"]
+    assert comp["best"] == "A" and comp["mean_ranks"]["A"] < comp["mean_ranks"]["B"]
+    p = mannwhitneyu([1.0, 3.0, 0.5], [2.5, 2.2, 2.9], alternative="two-sided").pvalue
+    assert comp["pairs"][0]["p"] == pytest.approx(p) and comp["pairs"][0]["p_holm"] == pytest.approx(p)
+    assert ("B" in comp["not_significantly_worse"]) == (p >= 0.05)
     tex = (results / "table5.tex").read_text()
     envs = re.findall(r"\\(begin|end)\{(\w+)\}", tex)
     stack = []
@@ -175,6 +180,9 @@ def test_sweep_table(tmp_path):
         rec["diagnostics"] = {"eta1": 0.9 + w1, "eta2": 1.2}
         store.append(rec)
     write_report(tmp_path, plots=False)
+    # one solver per parameter set: nothing to compare (different w1 are different objectives)
+    assert json.loads((tmp_path / "summary.json").read_text())["statistics"]["comparisons"] == []
+    assert not (tmp_path / "stats.csv").exists()
     rows = (tmp_path / "table6.csv").read_text().splitlines()
     assert rows[0] == "solver,w1,alpha,a/S,b/S,l/S,f,max eta1,max eta2"
     assert rows[1].startswith("paper-pso,0.0,1.0,-2.0,0.5,3.0,1.1,0.9,1.2")

@@ -211,6 +211,66 @@ def _montecarlo(problem: Any, out: Path, designs: str, n: int, seed: int, S_mm: 
     return "\n".join(lines)
 
 
+def _fig8(problem: Any, out: Path, results: str, n: int, seed: int, S_mm: float) -> str:
+    """Pose errors of the best design per w1 of a sweep's results directory (paper Fig. 8)."""
+    from pkmbench.store import ResultsStore
+
+    from .montecarlo import simulate
+    from .problem import CrcEai
+
+    recs = [r for r in ResultsStore(results).records()
+            if r["problem"] == "crc-eai" and r["status"] == "ok" and r["feasible"]]
+    best: dict[float, dict[str, Any]] = {}
+    for r in recs:
+        w = r["params"]["w1"]
+        if w not in best or r["fun"] < best[w]["fun"]:
+            best[w] = r
+    if len(best) < 2:
+        raise ConfigError(f"--arg results={results!r}: needs feasible crc-eai runs for at least two w1 "
+                          "values (run 'pkmbench sweep --problem crc-eai --sweep w1=...' first)")
+    rows = []
+    for k, w in enumerate(sorted(best)):
+        r = best[w]
+        prob = CrcEai(**r["params"])
+        sim = simulate(r["x"], prob.offsets, S=S_mm, n=n, errors=prob.errors,
+                       rng=np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,))))
+        rows.append({"w1": w, "alpha": r["x"][0], "a/S": r["x"][1], "b/S": r["x"][2], "l/S": r["x"][3],
+                     "f": r["fun"], "mean_max_dp_mm": sim["mean_max_dp_mm"],
+                     "mean_max_dtheta_rad": sim["mean_max_dtheta_rad"],
+                     "se_dp_mm": sim["std_max_dp_mm"] / np.sqrt(n),
+                     "se_dtheta_rad": sim["std_max_dtheta_rad"] / np.sqrt(n)})
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    w1s = [r["w1"] for r in rows]
+    ax.errorbar(w1s, [r["mean_max_dp_mm"] for r in rows], yerr=[2 * r["se_dp_mm"] for r in rows],
+                fmt="o-", color="tab:blue", capsize=3, label="position error (left axis)")
+    ax.set_xlabel("weight w1")
+    ax.set_ylabel("mean max position error (mm)", color="tab:blue")
+    ax.set_ylim(0, 1.25 * max(r["mean_max_dp_mm"] for r in rows))
+    ax2 = ax.twinx()
+    ax2.errorbar(w1s, [r["mean_max_dtheta_rad"] for r in rows], yerr=[2 * r["se_dtheta_rad"] for r in rows],
+                 fmt="s--", color="tab:red", capsize=3, label="orientation error (right axis)")
+    ax2.set_ylabel("mean max orientation error (rad)", color="tab:red")
+    ax2.set_ylim(0, 2.0 * max(r["mean_max_dtheta_rad"] for r in rows))  # keeps the curves apart
+    fig.legend(loc="lower center", bbox_to_anchor=(0.5, 0.12), fontsize=8)
+    ax.set_title(f"Pose errors of the optimized designs vs w1 ({n} error sets, bars: +-2 standard "
+                 f"errors, S = {S_mm:g} mm)", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig8-pose-errors.png", dpi=120)
+    plt.close(fig)
+    with open(out / "fig8-pose-errors.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = [f"Pose errors of the best design per w1 from {results} ({n} error sets each, seed {seed})",
+             f"{'w1':>5} {'alpha':>7} {'a/S':>7} {'b/S':>7} {'l/S':>7} {'f':>9} {'dp (mm)':>9} {'dtheta (rad)':>13}"]
+    lines += [f"{r['w1']:5.2f} {r['alpha']:7.4f} {r['a/S']:7.4f} {r['b/S']:7.4f} {r['l/S']:7.4f} {r['f']:9.6f} "
+              f"{r['mean_max_dp_mm']:9.4f} {r['mean_max_dtheta_rad']:13.4f}" for r in rows]
+    lines.append(f"wrote {out / 'fig8-pose-errors.png'} and {out / 'fig8-pose-errors.csv'}")
+    return "\n".join(lines)
+
+
 _DESIGN = Param(CASE_STUDY, str, doc="alpha (rad), a, b, l (m), comma-separated")
 STUDIES = {
     "eai-maps": Study(
@@ -233,5 +293,11 @@ STUDIES = {
         {"designs": Param("0.8770,5.0,2.9674,2.7805;0.5,4.0,3.0,2.0", str,
                           doc="designs (alpha, a/S, b/S, l/S), ';'-separated"),
          "n": Param(10_000, int, 1, doc="error sets"), "seed": Param(0, int, 0),
+         "S_mm": Param(100.0, float, 0.0, open_low=True, doc="stroke S in mm")}),
+    "fig8": Study(
+        "pose errors vs w1 of the best designs of a w1 sweep's results directory (paper Fig. 8)",
+        _fig8,
+        {"results": Param("", str, doc="results directory of 'pkmbench sweep ... --sweep w1=...'"),
+         "n": Param(10_000, int, 1, doc="error sets per design"), "seed": Param(0, int, 0),
          "S_mm": Param(100.0, float, 0.0, open_low=True, doc="stroke S in mm")}),
 }
