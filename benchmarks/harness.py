@@ -4,7 +4,8 @@ Prints, measured side by side in one run on this machine:
 
 * objective throughput of crc-eai (designs per second, populations of 30 and 1,000);
 * the wall time of ``pkmbench run --problem crc-eai --solvers paper-nms,paper-ga,paper-pso
-  --seeds 10`` with the paper's settings, with ``--jobs 1`` and ``--jobs 2``, and the ratio;
+  --seeds 10`` with the paper's settings, with ``--jobs 1`` and ``--jobs 2`` (best of
+  ``--repeats`` interleaved runs, whole command including start-up and report), and the ratio;
 * per solver, the ratio of solver overhead (wall - objective time) to objective time.
 
     python benchmarks/harness.py [--seeds 10] [--solvers paper-nms,paper-ga,paper-pso]
@@ -57,21 +58,32 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--solvers", default="paper-nms,paper-ga,paper-pso")
+    ap.add_argument("--repeats", type=int, default=2, help="interleaved repeats; the best wall time counts")
     args = ap.parse_args()
     info = machine_info()
     print(f"machine: {info['cpu']}, {os.cpu_count()} cores, Python {info['python']}, "
           f"numpy {np.__version__}, {platform.platform()}")
     for n in (30, 1000):
         print(f"objective throughput, population {n:5d}: {throughput(n, 200 if n == 30 else 30):12,.0f} designs/s")
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    r1: list[dict] = []
+    r2: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
-        w1, r1 = timed_run(Path(tmp) / "j1", args.solvers, args.seeds, 1)
-        w2, r2 = timed_run(Path(tmp) / "j2", args.solvers, args.seeds, 2)
+        for rep in range(args.repeats):  # interleaved, so background load hits both alike
+            for jobs in (1, 2):
+                wall, recs = timed_run(Path(tmp) / f"j{jobs}-{rep}", args.solvers, args.seeds, jobs)
+                walls[jobs].append(wall)
+                if rep == 0:
+                    (r1 if jobs == 1 else r2).extend(recs)
+    w1, w2 = min(walls[1]), min(walls[2])
     strip = lambda rs: sorted(({k: v for k, v in r.items() if k not in ("wall_s", "cpu_s", "objective_s")}  # noqa: E731
                                for r in rs), key=lambda r: r["run_id"])
     same = strip(r1) == strip(r2)
     print(f"pkmbench run --solvers {args.solvers} --seeds {args.seeds} (paper settings):")
     print(f"  --jobs 1: {w1:7.1f} s wall   (the paper: 78.6 min in MATLAB)")
     print(f"  --jobs 2: {w2:7.1f} s wall   speed-up x{w1 / w2:.2f}   identical records: {same}")
+    print(f"  (best of {args.repeats} interleaved runs each; all: jobs 1 "
+          f"{', '.join(f'{w:.1f}' for w in walls[1])} s, jobs 2 {', '.join(f'{w:.1f}' for w in walls[2])} s)")
     print("solver overhead / objective time (from the --jobs 1 records):")
     for s in args.solvers.split(","):
         rs = [r for r in r1 if r["solver"] == s]

@@ -7,7 +7,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from . import stats
 from .errors import ConfigError
@@ -111,7 +110,7 @@ def statistics(records: Sequence[dict[str, Any]], target: float | None = None,
     for g in groups:
         by_params.setdefault(json.dumps([g["problem"], g["params"]], sort_keys=True), []).append(g)
     comparisons = []
-    for key, gs in by_params.items():
+    for gs in by_params.values():
         if len(gs) < 2:
             continue
         samples = {g["label"]: stats.finals(g["runs"]) for g in gs}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pkmbench
-from pkmbench_problems.crc_eai.model import Errors, evaluate_points
+from pkmbench_problems.crc_eai.model import evaluate_points
 from pkmbench_problems.crc_eai.reference import f_reference, limb_geometry, singular_values
 from pkmbench_problems.crc_eai.workspace import full_points, paper_points
 

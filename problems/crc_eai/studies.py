@@ -13,7 +13,7 @@ from pkmbench import ConfigError, Param
 from pkmbench.study import Study
 
 from .model import evaluate_points, home_z
-from .workspace import full_points, paper_points
+from .workspace import full_points
 
 __all__ = ["STUDIES", "eai_planes", "reachable_grid", "parse_floats"]
 

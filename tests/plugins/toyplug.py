@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import signal
 import time
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
@@ -64,6 +64,7 @@ class RandomSearch(Solver):
     default_budget: ClassVar[int | None] = 200
 
     def _minimize(self, problem, budget, rng):
+        run_index = rng.bit_generator.seed_seq.spawn_key[-1]  # the runner's k (tests only)
         nit = 0
         while self.options["overshoot"] or problem.remaining > 0:
             X = uniform(problem, rng, self.options["batch"])
@@ -71,17 +72,8 @@ class RandomSearch(Solver):
                 time.sleep(self.options["sleep"])
             problem.evaluate(X)
             nit += 1
-            if nit == 2 and self._seed == self.options["fail_on_seed"]:
+            if nit == 2 and run_index == self.options["fail_on_seed"]:
                 raise ValueError("toy solver failure")
-            if nit == 2 and self._seed == self.options["kill_on_seed"]:
+            if nit == 2 and run_index == self.options["kill_on_seed"]:
                 os.kill(os.getpid(), signal.SIGKILL)
         return {"nit": nit, "message": "done"}
-
-    # the run index, recovered from the rng's seed sequence (tests only)
-    @property
-    def _seed(self) -> int:
-        return getattr(self, "_run_index", -1)
-
-    def minimize(self, problem, budget, rng):
-        self._run_index = rng.bit_generator.seed_seq.spawn_key[-1]
-        return super().minimize(problem, budget, rng)
