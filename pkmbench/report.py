@@ -171,6 +171,34 @@ def reference_comparison(records: Sequence[dict[str, Any]], rows: Sequence[dict[
                  note=" ".join(notes + ([ref["remark"]] if ref.get("remark") else [])))
 
 
+def published_designs(records: Sequence[dict[str, Any]]) -> Table | None:
+    """The published designs (``reference_results()["designs"]``) re-evaluated exactly."""
+    from . import get_problem
+
+    problems = {(r["problem"], json.dumps(r["params"], sort_keys=True)) for r in records}
+    if len(problems) != 1:
+        return None
+    name, params = next(iter(problems))
+    try:
+        problem = get_problem(name, **json.loads(params))
+        ref = problem.reference_results() or {}
+    except Exception:
+        return None
+    designs = ref.get("designs")
+    if not designs:
+        return None
+    f = problem.evaluate([d["x"] for d in designs]).f
+    rows = [[d["label"], *d["x"], d["f"], float(fx), float(fx) - d["f"]] for d, fx in zip(designs, f)]
+    names = [v.name for v in problem.variables]
+    diffs = [r[-1] for r in rows]
+    return Table(title=f"Published designs re-evaluated ({ref.get('source', '')})",
+                 columns=["design", *names, "f published", "f exact", "exact - published"], rows=rows,
+                 digits=[0] + [4] * len(names) + [4, 6, 6],
+                 caption="Each published design, as printed, evaluated by this problem plugin.",
+                 note=f"The published f values differ from the exact ones by {min(diffs):+.6f} to "
+                      f"{max(diffs):+.6f}.")
+
+
 def _variables(records: Sequence[dict[str, Any]]) -> tuple[list[str] | None, tuple[str, ...]]:
     from . import get_problem
 
@@ -203,6 +231,9 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
     ref = reference_comparison(records, rows)
     if ref is not None:
         tables["published"] = ref
+    pub_designs = published_designs(records)
+    if pub_designs is not None:
+        tables["published-designs"] = pub_designs
     st = statistics(records, target)
     stats_table = _stats_table(st)
     if stats_table is not None:
@@ -233,6 +264,8 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
     text = [tv.to_text()]
     if ref is not None:
         text += ["", ref.to_text()]
+    if pub_designs is not None:
+        text += ["", pub_designs.to_text()]
     if sw is not None:
         text += ["", sw.to_text()]
     if stats_table is not None:

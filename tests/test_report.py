@@ -165,6 +165,9 @@ def test_published_results_beside_measured(tmp_path):
     assert "paper-pso: measured best 1.028000, published 1.0277: differs by +0.0003" in text
     rows = (tmp_path / "published.csv").read_text().splitlines()
     assert rows[0] == "solver,statistic,published,measured,measured - published"
+    designs = (tmp_path / "published-designs.csv").read_text().splitlines()
+    assert len(designs) == 11 and designs[5].startswith("Table IV set 5,0.877,5.0,2.9674,2.7805,1.0277,1.02802")
+    assert "differ from the exact ones by +0.000323 to +0.000341" in text
     assert any(r.startswith("paper-pso,best,1.0277,1.028") for r in rows)
 
 

@@ -40,6 +40,8 @@ def reference_for(problem: Any) -> dict[str, Any] | None:
         "digits": 4,
         "table_v": TABLE_V,
         "table_iv": TABLE_IV,
+        "designs": [{"label": f"Table IV set {k}", "x": list(row[:4]), "f": row[4]}
+                    for k, row in enumerate(TABLE_IV, start=1)],
         "caption": "The paper's Table V as printed (f to 4 decimals) beside the measured values.",
         "remark": ("The paper's f values sit 3 to 5e-4 below the exact model (its Table IV set 5 "
                    "evaluates to 1.028026 here, printed as 1.0277), so a measured best of about "
