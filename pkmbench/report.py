@@ -64,7 +64,8 @@ def runs_tables(records: Sequence[dict[str, Any]], variables: Sequence[str] | No
                   columns=["seed", *names, "f", "nfev", "status"], rows=rows,
                   digits=[0] + [4] * d + [6, 0, 0],
                   caption=f"Best feasible design of each run of {g['label']} (variables to 4 "
-                          f"decimals, f to 6).")
+                          f"decimals, f to 6; the CSV file and runs.jsonl hold full precision, which "
+                          f"matters for a design on a constraint boundary).")
         out.append(t.bold_min([d + 1]))
     return out
 
@@ -94,7 +95,8 @@ def sweep_table(records: Sequence[dict[str, Any]], variables: Sequence[str] | No
                  columns=["solver", key, *names, "f", *[f"max {k}" for k in report_keys]],
                  rows=rows, digits=[0, 2] + [4] * d + [6] + [4] * len(report_keys),
                  caption=f"Best of the runs for each value of {key}; "
-                         f"{', '.join(report_keys) or 'no'} diagnostics at that design.")
+                         f"{', '.join(report_keys) or 'no'} diagnostics at that design (rounded; "
+                         f"full precision in the CSV file).")
 
 
 def statistics(records: Sequence[dict[str, Any]], target: float | None = None,
