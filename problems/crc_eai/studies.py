@@ -44,6 +44,20 @@ def _pyplot() -> Any:
     return plt
 
 
+def _save(fig: Any, out: Path, stem: str, rows: list[dict[str, Any]] | None = None) -> list[Path]:
+    """Write ``stem.png`` (and ``stem.csv`` of ``rows``); close the figure; return the paths."""
+    paths = [out / f"{stem}.png"]
+    fig.savefig(paths[0], dpi=120)
+    _pyplot().close(fig)
+    if rows:
+        paths.append(out / f"{stem}.csv")
+        with open(paths[1], "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+    return paths
+
+
 def eai_planes(design: str, d_max: float, s_max: float, w1s: list[float], heights: list[float],
                grid: int, extent: float, errors: Any) -> dict[str, Any]:
     """EAI on horizontal planes (absolute heights, metres), NaN where unreachable."""
@@ -97,14 +111,8 @@ def _eai_maps(problem: Any, out: Path, design: str, d_max: float, s_max: float, 
             fig.colorbar(im, ax=ax, shrink=0.8).ax.tick_params(labelsize=6)
     fig.suptitle("EAI over the reachable part of horizontal planes (dashed: usable radius S/2)", fontsize=9)
     fig.tight_layout()
-    png = out / "eai-maps.png"
-    fig.savefig(png, dpi=120)
-    plt.close(fig)
-    with open(out / "eai-maps.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(res["stats"][0]))
-        w.writeheader()
-        for row in res["stats"]:
-            w.writerow({**row, "argmax_usable": json.dumps(row["argmax_usable"])})
+    png, _ = _save(fig, out, "eai-maps",
+                   [{**row, "argmax_usable": json.dumps(row["argmax_usable"])} for row in res["stats"]])
     lines = [f"EAI maps of design (alpha, a, b, l) = ({design}) m, d_max = {d_max}, s_max = {s_max}",
              f"{'w1':>5} {'z (m)':>8} {'reach':>6} {'min':>9} {'max usable':>11}  worst usable point (m)"]
     for r in res["stats"]:
@@ -161,9 +169,7 @@ def _workspace(problem: Any, out: Path, design: str, d_max: float, s_max: float,
     fig.suptitle(f"Reachable workspace (blue) and usable cylinder (red); volume {res['volume']:.4g} m^3",
                  fontsize=10)
     fig.tight_layout()
-    png = out / "workspace.png"
-    fig.savefig(png, dpi=120)
-    plt.close(fig)
+    [png] = _save(fig, out, "workspace")
     summary = {k: v for k, v in res.items() if k not in ("xs", "zs", "reachable")}
     (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
     return (f"design ({design}) m, d_max = {d_max}, s_max = {s_max}: home z0 = {z0:.6f} m, "
@@ -196,12 +202,7 @@ def _montecarlo(problem: Any, out: Path, designs: str, n: int, seed: int, S_mm: 
         ax.legend(fontsize=7)
     fig.suptitle(f"Monte Carlo pose errors, {n} error sets, S = {S_mm} mm", fontsize=10)
     fig.tight_layout()
-    fig.savefig(out / "montecarlo.png", dpi=120)
-    plt.close(fig)
-    with open(out / "montecarlo.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    _save(fig, out, "montecarlo", rows)
     lines = [f"Monte Carlo accuracy ({n} error sets per design, S = {S_mm} mm, seed {seed}, "
              f"{problem.params['workspace']} points)",
              f"{'design':<34} {'f':>9} {'mean max dp (mm)':>17} {'mean max dtheta (rad)':>22}"]
@@ -257,12 +258,7 @@ def _fig8(problem: Any, out: Path, results: str, n: int, seed: int, S_mm: float)
                  f"errors, S = {S_mm:g} mm)", fontsize=8)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "fig8-pose-errors.png", dpi=120)
-    plt.close(fig)
-    with open(out / "fig8-pose-errors.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    _save(fig, out, "fig8-pose-errors", rows)
     lines = [f"Pose errors of the best design per w1 from {results} ({n} error sets each, seed {seed})",
              f"{'w1':>5} {'alpha':>7} {'a/S':>7} {'b/S':>7} {'l/S':>7} {'f':>9} {'dp (mm)':>9} {'dtheta (rad)':>13}"]
     lines += [f"{r['w1']:5.2f} {r['alpha']:7.4f} {r['a/S']:7.4f} {r['b/S']:7.4f} {r['l/S']:7.4f} {r['f']:9.6f} "
