@@ -44,6 +44,10 @@ class Param:
     open_low: bool = field(default=False)
 
     def domain(self) -> str:
+        text = self._domain()
+        return f"{text}, or None" if self.nullable else text
+
+    def _domain(self) -> str:
         if self.choices is not None:
             return "one of " + ", ".join(map(str, self.choices))
         if self.type is bool:

@@ -125,7 +125,7 @@ class NevergradNGOpt(NevergradSolver):
     0.3 s per batch of 30 here, so its default budget is 1,500 evaluations."""
 
     name: ClassVar[str] = "nevergrad-ngopt"
-    description: ClassVar[str] = "nevergrad NGOpt (its algorithm selector), batches of 30; infeasible: penalty"
+    description: ClassVar[str] = "nevergrad NGOpt (algorithm selector), batches of 30; infeasible: penalty 1e12(1+violation)"
     optimizer: ClassVar[str] = "NGOpt"
     default_budget: ClassVar[int | None] = 1_500
 
