@@ -217,10 +217,7 @@ def eval_cmd(problem: str, param: tuple[str, ...], as_json: bool, x: tuple[str, 
             values.append(float(v))
         except ValueError:
             raise ConfigError(f"design value {v!r} is not a number") from None
-    if len(values) != p.dim:
-        names = ", ".join(v.name for v in p.variables)
-        raise ConfigError(f"problem {problem!r}: a design has {p.dim} values ({names}), got {len(values)}")
-    d = p.diagnostics(values)
+    d = p.diagnostics(values)  # checks the design's length
     if as_json:
         click.echo(json.dumps(json_safe({"problem": problem, "params": p.params, **d})))
         return

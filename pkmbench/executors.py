@@ -91,7 +91,7 @@ class ProcessExecutor:
                     proc, _, spec = running.pop(conn)
                     try:
                         rec = conn.recv()
-                    except (EOFError, OSError):
+                    except (EOFError, OSError):  # died before sending: join first for its exit code
                         proc.join()
                         rec = failed_record(
                             spec, f"worker process died (exit code {proc.exitcode}) before reporting"

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import threading
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any, Generic, TypeVar
 
 from .errors import ConfigError, UnknownNameError
+from .problem import Problem
+from .solver import Solver
 
 __all__ = ["Registry", "problems", "solvers"]
 
@@ -123,21 +125,5 @@ class Registry(Generic[T]):
         return iter(self.names())
 
 
-def _make(kind: str, group: str, base_path: Callable[[], type]) -> Registry[Any]:
-    return Registry(kind, group, base_path())
-
-
-def _problem_base() -> type:
-    from .problem import Problem
-
-    return Problem
-
-
-def _solver_base() -> type:
-    from .solver import Solver
-
-    return Solver
-
-
-problems: Registry[Any] = _make("problem", "pkmbench.problems", _problem_base)
-solvers: Registry[Any] = _make("solver", "pkmbench.solvers", _solver_base)
+problems: Registry[Any] = Registry("problem", "pkmbench.problems", Problem)
+solvers: Registry[Any] = Registry("solver", "pkmbench.solvers", Solver)

@@ -134,19 +134,30 @@ def statistics(records: Sequence[dict[str, Any]], target: float | None = None,
     return out
 
 
-def reference_comparison(records: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]]) -> Table | None:
-    """Published results (shipped by the problem plugin) beside the measured ones."""
+def problem_of(records: Sequence[dict[str, Any]]) -> Any:
+    """The problem instance of the records if they share one problem and parameter set, else None."""
     from . import get_problem
 
-    problems = {(r["problem"], json.dumps(r["params"], sort_keys=True)) for r in records}
-    if len(problems) != 1:
+    keys = {(r["problem"], json.dumps(r["params"], sort_keys=True)) for r in records}
+    if len(keys) != 1:
         return None
-    name, params = next(iter(problems))
     try:
-        ref = get_problem(name, **json.loads(params)).reference_results()
-    except Exception:
+        return get_problem(records[0]["problem"], **records[0]["params"])
+    except Exception:  # a plugin not installed here: report without its extras
         return None
-    if not ref or not ref.get("table_v"):
+
+
+def _reference(problem: Any) -> dict[str, Any]:
+    try:
+        return (problem.reference_results() or {}) if problem is not None else {}
+    except Exception:
+        return {}
+
+
+def reference_comparison(problem: Any, rows: Sequence[dict[str, Any]]) -> Table | None:
+    """Published results (shipped by the problem plugin) beside the measured ones."""
+    ref = _reference(problem)
+    if not ref.get("table_v"):
         return None
     by_solver = {r["solver"]: r for r in rows}
     out_rows, notes = [], []
@@ -173,19 +184,9 @@ def reference_comparison(records: Sequence[dict[str, Any]], rows: Sequence[dict[
                  note=" ".join(notes + ([ref["remark"]] if ref.get("remark") else [])))
 
 
-def published_designs(records: Sequence[dict[str, Any]]) -> Table | None:
+def published_designs(problem: Any) -> Table | None:
     """The published designs (``reference_results()["designs"]``) re-evaluated exactly."""
-    from . import get_problem
-
-    problems = {(r["problem"], json.dumps(r["params"], sort_keys=True)) for r in records}
-    if len(problems) != 1:
-        return None
-    name, params = next(iter(problems))
-    try:
-        problem = get_problem(name, **json.loads(params))
-        ref = problem.reference_results() or {}
-    except Exception:
-        return None
+    ref = _reference(problem)
     designs = ref.get("designs")
     if not designs:
         return None
@@ -230,10 +231,11 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
     sw = sweep_table(records, variables, report_keys)
     if sw is not None:
         tables["table6"] = sw
-    ref = reference_comparison(records, rows)
+    single = problem_of(records)
+    ref = reference_comparison(single, rows)
     if ref is not None:
         tables["published"] = ref
-    pub_designs = published_designs(records)
+    pub_designs = published_designs(single)
     if pub_designs is not None:
         tables["published-designs"] = pub_designs
     st = statistics(records, target)
