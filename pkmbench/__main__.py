@@ -1,3 +1,3 @@
-from pkmbench.cli import main
+from pkmbench.cli import script
 
-main()
+script()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -151,8 +152,12 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
          option: tuple[str, ...], out: str | None, jobs: str, executor: str, scheduler: str | None,
          timeout: float | None, max_memory: int | None, wait: bool, rerun: bool, reuse_stale: bool,
          target: float | None, plots: bool, html: bool, latex_doc: bool) -> None:
+    import functools
+
     from .bench import default_out, execute_plan
-    from .executors import make_executor
+    from .executors import make_executor, usable_cores
+    from .preload import Preloaded
+    from .report import preload as report_preload
     from .report import write_report
     from .runner import BenchmarkConfig, plan
 
@@ -170,14 +175,18 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
     ex = make_executor(executor, jobs, scheduler, timeout=timeout, memory_mb=max_memory)
     names = sorted({i.problem for i in instances}, key=[i.problem for i in instances].index)
     outdir = Path(out) if out else default_out(suite, names)
-    res = execute_plan(p, outdir, ex, command=" ".join(["pkmbench", *sys.argv[1:]]), wait=wait,
-                       rerun=rerun, reuse_stale=reuse_stale, echo=click.echo, progress=_progress())
-    if res["interrupted"]:
-        click.echo(f"interrupted: {res['stored']} of {res['planned']} runs are stored in {outdir}; "
-                   "run the same command again to resume", err=True)
-        sys.exit(130)
-    click.echo(write_report(outdir, target=target, html=html, plots=plots, latex_doc=latex_doc,
-                            run_ids=res["ids"]))
+    # the report's libraries are imported in a child while the runs execute (see preload)
+    warm = [(i.problem, dict(i.params)) for i in instances]
+    with Preloaded(functools.partial(report_preload, plots=plots, problems=warm),
+                   enabled=usable_cores() > 1) as reporter:
+        res = execute_plan(p, outdir, ex, command=" ".join(["pkmbench", *sys.argv[1:]]), wait=wait,
+                           rerun=rerun, reuse_stale=reuse_stale, echo=click.echo, progress=_progress())
+        if res["interrupted"]:
+            click.echo(f"interrupted: {res['stored']} of {res['planned']} runs are stored in {outdir}; "
+                       "run the same command again to resume", err=True)
+            sys.exit(130)
+        click.echo(reporter.call(write_report, path=outdir, target=target, html=html, plots=plots,
+                                 latex_doc=latex_doc, run_ids=res["ids"]))
     failed = res["failed"]
     click.echo(f"\n{res['planned']} runs ({len(failed)} failed); results in {outdir}")
     for r in failed[:5]:
@@ -394,3 +403,38 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(3 if isinstance(e, StoreError) else 2)
     except KeyboardInterrupt:
         sys.exit(130)
+
+
+def script() -> None:
+    """The ``pkmbench`` console script: `main`, then an exit without the interpreter's teardown.
+
+    Tearing down the interpreter (freeing every module of numba, scipy and the plugins)
+    takes about 0.25 s after the command's work is done. When the command ran to its
+    end with no other thread alive (nothing left to join: the executors have reaped
+    their children and closed their clients), the streams and log handlers are
+    flushed and the process exits at once with the same status. An exception other
+    than `SystemExit` (a bug) takes the normal path, with its traceback.
+    """
+    import threading
+
+    try:
+        main()
+        code: Any = 0
+    except SystemExit as e:
+        code = e.code
+    if threading.active_count() > 1:
+        sys.exit(code)
+    import logging
+
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: the normal exit would not fare better
+            pass
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):  # sys.exit("text") prints the text and exits 1
+        print(code, file=sys.stderr, flush=True)
+        code = 1
+    os._exit(code)

@@ -116,7 +116,8 @@ def _tb_summary(e: BaseException, limit: int = 4) -> str:
 
 # -- the child process ---------------------------------------------------------
 
-def _die_with_parent(parent_pid: int | None) -> None:
+def die_with_parent(parent_pid: int | None) -> None:
+    """Have the kernel kill this (child) process when its parent dies (Linux); exit if it already has."""
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -136,7 +137,7 @@ def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
         os.setpgid(0, 0)  # own group: a timeout kills whatever the run started, too
     except OSError:
         pass
-    _die_with_parent(parent_pid)
+    die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, inherited by fork
     if memory_mb is not None:
@@ -243,7 +244,7 @@ def _preimport() -> None:
     import threadpoolctl  # noqa: F401
 
 
-def _warm(problem: str, params: dict[str, Any], done: set[str] | None = None) -> None:
+def warm_problem(problem: str, params: dict[str, Any], done: set[str] | None = None) -> None:
     """Call the problem's optional ``warm()`` hook once per instance, before forking.
 
     ``warm`` compiles or loads what the first evaluation would (a JIT kernel, say), so
@@ -277,6 +278,9 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
     running: list[_Child] = []
     exhausted = False
     limits = threadpool_limits(limits=1) if forked else None  # inherited by every forked run
+    import gc
+    if forked:
+        gc.freeze()
     try:
         while True:
             while not exhausted and len(running) < jobs:
@@ -285,7 +289,7 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
                     exhausted = True
                 else:
                     if forked:
-                        _warm(spec.problem, spec.params, warmed)
+                        warm_problem(spec.problem, spec.params, warmed)
                     running.append(_Child(ctx, task, spec, timeout, memory_mb))
             if not running:
                 return
@@ -307,6 +311,8 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
             child.close()
         if limits is not None:
             limits.restore_original_limits()
+        if forked:
+            gc.unfreeze()
 
 
 def _local_context() -> Any:
@@ -413,7 +419,7 @@ def _worker_context(spec: RunSpec) -> Any:
     """A fork-server context for the runs of a Dask worker (forking its threads is unsafe).
 
     The server is started once per worker process. It imports what every run needs
-    and warms the first run's instance (`_warm`), so that its children start warm;
+    and warms the first run's instance (`warm_problem`), so that its children start warm;
     ``"__main__"`` is preloaded too, or each child would re-import the worker's main
     module.
     """
@@ -692,6 +698,6 @@ def make_executor(kind: str, jobs: int | str, scheduler: str | None = None, time
 
 if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm its instance
     try:
-        _warm(*json.loads(os.environ.pop(_WARM_ENV)))
+        warm_problem(*json.loads(os.environ.pop(_WARM_ENV)))
     except Exception:  # noqa: BLE001 - a bad value only costs the warm-up
         pass

@@ -446,6 +446,28 @@ def _params_text(rep: InstanceReport) -> str:
     return ", ".join(f"{k}={v}" for k, v in rep.params.items() if v is not None)
 
 
+def preload(plots: bool = True, problems: Sequence[tuple[str, Mapping[str, Any]]] = ()) -> None:
+    """Import and warm what `write_report` will need, so that its own time is the report's work.
+
+    The report's libraries (scipy.stats; matplotlib with ``plots``) and, for each
+    ``(problem, params)``, the problem's compiled kernel (the report evaluates the
+    published designs). `pkmbench run` calls it in the child that later writes the
+    report (`pkmbench.preload.Preloaded`), so that all this overlaps the runs.
+    """
+    import scipy.stats  # noqa: F401 - mannwhitney_p, rank_solvers
+
+    from . import analysis, html, latexdoc, store  # noqa: F401
+    from .executors import warm_problem
+
+    if plots:
+        from . import plots as plots_module, suiteplots  # noqa: F401
+
+        plots_module._pyplot()
+    done: set[str] = set()
+    for name, params in problems:
+        warm_problem(name, dict(params), done)
+
+
 def write_report(path: str | Path, target: float | None = None, html: bool = False,
                  plots: bool = True, latex_doc: bool = False, run_ids: Any = None) -> str:
     """Write every table (Markdown, CSV, LaTeX), ``summary.json`` and plots; return the terminal text.
