@@ -177,6 +177,7 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
     Returns a dict with ``reused``, ``ran``, ``failed`` (planned runs whose stored record
     failed), ``ids`` (the planned run ids) and ``interrupted``.
     """
+    from .executors import warm_plugin
     from .store import ResultsStore
 
     store = ResultsStore(out)
@@ -200,6 +201,9 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
                     inst.problem.warm()
                 except Exception:  # a broken problem fails in its runs, with a record
                     pass
+            warmed: set[str] = set()
+            for var in plan.variants:
+                warm_plugin("solver", var.solver, var.options, warmed)
         if progress is not None:
             progress.start(plan.count, plan.count - info.todo)
         interrupted = False

@@ -245,22 +245,30 @@ def _preimport() -> None:
 
 
 def warm_problem(problem: str, params: dict[str, Any], done: set[str] | None = None) -> None:
-    """Call the problem's optional ``warm()`` hook once per instance, before forking.
+    """Call the problem's ``warm()`` hook once per instance, before forking (see `warm_plugin`)."""
+    warm_plugin("problem", problem, params, done)
 
-    ``warm`` compiles or loads what the first evaluation would (a JIT kernel, say), so
-    that forked runs inherit it instead of each paying for it. It is the only plugin
-    code run outside a run's own process (in the parent, or in a Dask worker's fork
-    server); an error there is left for the runs to record.
+
+def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | None = None) -> None:
+    """Call the ``warm()`` hook of a problem instance or solver variant once, before forking.
+
+    ``warm`` compiles or loads what the first evaluation or generation would (a JIT
+    kernel, say), so that forked runs inherit it instead of each paying for it. With
+    `warm_problem`, it is the only plugin code run outside a run's own process (in
+    the parent, or in a Dask worker's fork server); an error there is left for the
+    runs to record. ``kind`` is ``"problem"`` or ``"solver"``; ``params`` are the
+    instance's parameters or the variant's options; ``done`` collects what was warmed.
     """
-    from . import get_problem
+    from . import get_problem, get_solver
 
     if done is not None:
-        key = problem + json.dumps(params, sort_keys=True, default=str)
+        key = kind + name + json.dumps(params, sort_keys=True, default=str)
         if key in done:
             return
         done.add(key)
     try:
-        warm = getattr(get_problem(problem, **params), "warm", None)
+        plugin = (get_problem if kind == "problem" else get_solver)(name, **params)
+        warm = getattr(plugin, "warm", None)
         if callable(warm):
             warm()
     except Exception:  # noqa: BLE001 - the isolated run reports it
@@ -290,6 +298,7 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
                 else:
                     if forked:
                         warm_problem(spec.problem, spec.params, warmed)
+                        warm_plugin("solver", spec.solver, spec.options, warmed)
                     running.append(_Child(ctx, task, spec, timeout, memory_mb))
             if not running:
                 return
@@ -419,7 +428,7 @@ def _worker_context(spec: RunSpec) -> Any:
     """A fork-server context for the runs of a Dask worker (forking its threads is unsafe).
 
     The server is started once per worker process. It imports what every run needs
-    and warms the first run's instance (`warm_problem`), so that its children start warm;
+    and warms the first run's instance and solver (`warm_plugin`), so that its children start warm;
     ``"__main__"`` is preloaded too, or each child would re-import the worker's main
     module.
     """
@@ -437,7 +446,7 @@ def _worker_context(spec: RunSpec) -> Any:
             # the server imports this module, which warms the instance named in the
             # environment (see the end of the module); the variable is unset at once
             ctx.set_forkserver_preload([*_SAFE_PRELOAD, "pkmbench.executors"])
-            os.environ[_WARM_ENV] = json.dumps([spec.problem, spec.params])
+            os.environ[_WARM_ENV] = json.dumps([spec.problem, spec.params, spec.solver, spec.options])
             try:
                 forkserver.ensure_running()
             finally:
@@ -696,8 +705,10 @@ def make_executor(kind: str, jobs: int | str, scheduler: str | None = None, time
     raise ConfigError(f"--executor {kind!r} is not accepted; expected local or dask")
 
 
-if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm its instance
+if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm its first run's plugins
     try:
-        warm_problem(*json.loads(os.environ.pop(_WARM_ENV)))
+        _problem, _params, _solver, _options = json.loads(os.environ.pop(_WARM_ENV))
+        warm_problem(_problem, _params)
+        warm_plugin("solver", _solver, _options)
     except Exception:  # noqa: BLE001 - a bad value only costs the warm-up
         pass

@@ -85,6 +85,13 @@ class Solver:
     ) -> dict[str, Any]:
         raise NotImplementedError
 
+    def warm(self) -> None:
+        """Pay one-time costs (compiling a kernel) before any run is timed; the default does nothing.
+
+        The runner calls it once per process and variant before forking runs, as
+        `Problem.warm`, so that no run's timing includes a compilation.
+        """
+
     def minimize(
         self, problem: CountedProblem, budget: int | None, rng: np.random.Generator
     ) -> dict[str, Any]:

@@ -2,31 +2,16 @@
 
 from __future__ import annotations
 
-import importlib
-import os
 from typing import Any
+
+from pkmbench.compiled import load_kernel as _load
 
 __all__ = ["load_kernel", "CompiledKernel"]
 
-_LOADED: dict[str, Any] = {}
-
 
 def load_kernel(package: str) -> Any:
-    """``package.kernel`` (a numba module), or None when numba is missing or ``PKMBENCH_NO_NUMBA=1``.
-
-    The environment variable is read at every call (tests switch to the numpy fallback
-    with it); numba is imported at the first call only, so importing a plugin stays cheap.
-    """
-    if os.environ.get("PKMBENCH_NO_NUMBA", "") == "1":
-        return None
-    if package not in _LOADED:
-        try:
-            import numba  # noqa: F401
-        except ImportError:
-            _LOADED[package] = None
-        else:
-            _LOADED[package] = importlib.import_module(f"{package}.kernel")
-    return _LOADED[package]
+    """``package.kernel`` (a numba module), or None: numba missing or ``PKMBENCH_NO_NUMBA=1``."""
+    return _load(f"{package}.kernel")
 
 
 class CompiledKernel:

@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pkmbench import Param, Solver
+from pkmbench.compiled import load_kernel
 from pkmbench.constraints import lex_order, uniform
 
 __all__ = ["PaperGA"]
@@ -32,6 +33,9 @@ class PaperGA(Solver):
     mutated variable with ``round(rand*(n-1))+1`` (ends half as likely); this picks
     it uniformly. Every generation is evaluated as one population, clipped into the
     box (its convex combinations and moves towards a bound can round one ulp past it).
+
+    The generation's operators run as a compiled kernel (`pkmbench_solvers.kernels`)
+    when numba is there, else as numpy code; both give the same runs bit for bit.
     """
 
     name: ClassVar[str] = "paper-ga"
@@ -58,29 +62,21 @@ class PaperGA(Solver):
         probs = q * (1.0 - q) ** np.arange(n) / (1.0 - (1.0 - q) ** n)
         cum = np.cumsum(probs)
         cum[-1] = 1.0
+        kern = load_kernel("pkmbench_solvers.kernels")
+        pc, pm, b = o["p_crossover"], o["p_mutation"], o["b"]
         for g in range(1, G + 1):
             order = lex_order(f, v)
             elite_x, elite_f, elite_v = pop[order[0]].copy(), f[order[0]], v[order[0]]
-            # normalized geometric ranking selection
-            chosen = order[np.searchsorted(cum, rng.random(n))]
-            parents = pop[chosen]
-            p1, p2 = parents[0::2], parents[1::2]
-            r = rng.random((n // 2, 1))
-            cross = rng.random((n // 2, 1)) < o["p_crossover"]
-            c1 = np.where(cross, r * p1 + (1.0 - r) * p2, p1)
-            c2 = np.where(cross, (1.0 - r) * p1 + r * p2, p2)
-            kids = np.empty_like(pop)
-            kids[0::2], kids[1::2] = c1, c2
-            # non-uniform mutation of one variable per mutated child
-            mutate = rng.random(n) < o["p_mutation"]
-            var = rng.integers(0, d, n)
-            up = rng.random(n) < 0.5
-            delta = (rng.random(n) * (1.0 - g / G)) ** o["b"]
-            rows = np.arange(n)
-            x = kids[rows, var]
-            moved = np.where(up, x + (ub[var] - x) * delta, x - (x - lb[var]) * delta)
-            kids[rows, var] = np.where(mutate, moved, x)
-            np.clip(kids, lb, ub, out=kids)
+            if kern is not None:
+                # the same draws in the same stream order as below, in three calls
+                u = rng.random(3 * n)
+                var = rng.integers(0, d, n)
+                w = rng.random(2 * n)
+                delta = (w[n:] * (1.0 - g / G)) ** b
+                kids = np.empty_like(pop)
+                kern.ga_offspring(pop, order, cum, u, var, w[:n], delta, lb, ub, pc, pm, kids)
+            else:
+                kids = self._offspring(pop, order, cum, g, G, lb, ub, rng)
             ev = problem.evaluate(kids)
             f, v = ev.f.copy(), ev.violation.copy()
             # elitism: the previous best replaces the worst child
@@ -88,3 +84,36 @@ class PaperGA(Solver):
             kids[worst], f[worst], v[worst] = elite_x, elite_f, elite_v
             pop = kids
         return {"nit": G, "message": f"completed {G} generations"}
+
+    def _offspring(self, pop: np.ndarray, order: np.ndarray, cum: np.ndarray, g: int, G: int,
+                   lb: np.ndarray, ub: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Selection, crossover, mutation and clipping of one generation in numpy (the fallback)."""
+        o = self.options
+        n, d = pop.shape
+        # normalized geometric ranking selection
+        chosen = order[np.searchsorted(cum, rng.random(n))]
+        parents = pop[chosen]
+        p1, p2 = parents[0::2], parents[1::2]
+        r = rng.random((n // 2, 1))
+        cross = rng.random((n // 2, 1)) < o["p_crossover"]
+        c1 = np.where(cross, r * p1 + (1.0 - r) * p2, p1)
+        c2 = np.where(cross, (1.0 - r) * p1 + r * p2, p2)
+        kids = np.empty_like(pop)
+        kids[0::2], kids[1::2] = c1, c2
+        # non-uniform mutation of one variable per mutated child
+        mutate = rng.random(n) < o["p_mutation"]
+        var = rng.integers(0, d, n)
+        up = rng.random(n) < 0.5
+        delta = (rng.random(n) * (1.0 - g / G)) ** o["b"]
+        rows = np.arange(n)
+        x = kids[rows, var]
+        moved = np.where(up, x + (ub[var] - x) * delta, x - (x - lb[var]) * delta)
+        kids[rows, var] = np.where(mutate, moved, x)
+        np.clip(kids, lb, ub, out=kids)
+        return kids
+
+    def warm(self) -> None:
+        """Load the compiled generation kernel before runs are forked (see `pkmbench.compiled`)."""
+        kern = load_kernel("pkmbench_solvers.kernels")
+        if kern is not None:
+            kern.warm()

@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pkmbench import Param, Solver
+from pkmbench.compiled import load_kernel
 from pkmbench.constraints import lex_better, uniform
 
 __all__ = ["PaperPSO"]
@@ -23,6 +24,9 @@ class PaperPSO(Solver):
     feasibility rules (feasible by f, infeasible by violation). Stops after 2,000
     iterations, or when the global best has changed by at most 1e-6 in each of 300
     consecutive iterations. The whole swarm is one evaluated population per iteration.
+
+    The velocity and position update runs as a compiled kernel (`pkmbench_solvers.kernels`)
+    when numba is there, else as numpy code; both give the same runs bit for bit.
     """
 
     name: ClassVar[str] = "paper-pso"
@@ -52,16 +56,20 @@ class PaperPSO(Solver):
         g = int(np.lexsort((pf, pv))[0])
         gf, gv = pf[g], pv[g]
         stall, message = 0, f"reached {o['max_iter']} iterations"
+        kern = load_kernel("pkmbench_solvers.kernels")
         for it in range(1, o["max_iter"] + 1):
             frac = min((it - 1) / o["w_iters"], 1.0)
             w = o["w_start"] + (o["w_end"] - o["w_start"]) * frac
-            r1, r2 = rng.random((n, d)), rng.random((n, d))
-            V = w * V + o["c1"] * r1 * (P - X) + o["c2"] * r2 * (P[g] - X)
-            V = np.clip(V, -span, span)
-            X = X + V
-            out = (X < lb) | (X > ub)
-            X = np.clip(X, lb, ub)
-            V[out] = 0.0
+            if kern is not None:  # in place; r1 and r2 drawn as one array, the same stream
+                kern.pso_move(X, V, P, g, rng.random(2 * n * d), w, o["c1"], o["c2"], span, lb, ub)
+            else:
+                r1, r2 = rng.random((n, d)), rng.random((n, d))
+                V = w * V + o["c1"] * r1 * (P - X) + o["c2"] * r2 * (P[g] - X)
+                V = np.clip(V, -span, span)
+                X = X + V
+                out = (X < lb) | (X > ub)
+                X = np.clip(X, lb, ub)
+                V[out] = 0.0
             ev = problem.evaluate(X)
             imp = lex_better(ev.f, ev.violation, pf, pv)
             P[imp], pf[imp], pv[imp] = X[imp], ev.f[imp], ev.violation[imp]
@@ -76,3 +84,9 @@ class PaperPSO(Solver):
                 message = f"global best unchanged (<= {o['tol']:g}) for {stall} iterations"
                 break
         return {"nit": it, "message": message}
+
+    def warm(self) -> None:
+        """Load the compiled update kernel before runs are forked (see `pkmbench.compiled`)."""
+        kern = load_kernel("pkmbench_solvers.kernels")
+        if kern is not None:
+            kern.warm()

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import invoke
 from pkmbench.errors import ConfigError
 from pkmbench.executors import (DaskExecutor, ProcessExecutor, SerialExecutor, check_scheduler,
                                 make_executor)
@@ -271,3 +272,16 @@ def test_progress_on_a_terminal_rewrites_one_line():
     second = "2/130 runs  paper-pso  2 h 02 min elapsed, ETA 129 h 47 min"  # 3650 x 128 s = 7786.7 min
     assert out.getvalue() == f"\r  {first}\r  {second}\n"
     assert [format_duration(s) for s in (0.4, 59, 61, 3600)] == ["0 s", "59 s", "1 min 01 s", "1 h 00 min"]
+
+
+def test_solver_warm_hook_runs_in_the_parent_before_forking_never_in_a_run(toy, tmp_path, capsys,
+                                                                             monkeypatch):
+    log = tmp_path / "warm.log"
+    monkeypatch.setenv("TOY_WARM_LOG", str(log))
+    code, _, err = invoke(capsys, "run", "--problem", "toy-sphere", "--solvers", "toy-random", "--seeds", "4",
+                          "--option", "toy-random.batch=5,10", "--budget", "40", "--jobs", "2", "--no-plots",
+                          "--out", str(tmp_path / "res"))
+    assert code == 0, err
+    pids = log.read_text().split()
+    # each variant warmed here, by the runner and again (a no-op for a warm kernel) by the executor
+    assert set(pids) == {str(os.getpid())} and len(pids) == 4

@@ -438,3 +438,25 @@ def test_paper_nms_start_is_feasible_and_result_reevaluates():
     p = pkmbench.get_problem("crc-eai")
     assert rec["feasible"] and p.evaluate(rec["x"]).f[0] == rec["fun"]
     assert rec["trace"][0][1] < np.inf  # the first traced value is the feasible start
+
+
+@pytest.mark.parametrize("solver, options", [("paper-ga", {"generations": 120}),
+                                             ("paper-pso", {"max_iter": 150, "stall_iters": 40})])
+@pytest.mark.parametrize("problem", ["crc-eai", "delta-cyl", "orthoglide-cube"])
+def test_compiled_generation_kernels_give_the_numpy_runs_bit_for_bit(solver, options, problem, monkeypatch):
+    """The GA's and PSO's numba kernels against their numpy code (the oracle), whole runs."""
+    from pkmbench_solvers import paper_ga, paper_pso
+
+    module = paper_ga if solver == "paper-ga" else paper_pso
+    cfg = BenchmarkConfig([Instance(problem, problem)], [solver], options={solver: options}, seeds=2,
+                          budget=2500)  # ends mid-generation on one of the two, at the budget
+    specs = list(plan(cfg).specs())
+    assert module.load_kernel("pkmbench_solvers.kernels") is not None
+    compiled = [execute(s) for s in specs]
+    monkeypatch.setattr(module, "load_kernel", lambda name: None)
+    fallback = [execute(s) for s in specs]
+    keys = ("x", "fun", "feasible", "violation", "nfev", "nit", "trace", "stop_reason", "message")
+    for a, b in zip(compiled, fallback):
+        assert a["status"] == "ok" and a["nfev"] > 300
+        assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
+    assert compiled[0]["x"] != compiled[1]["x"]  # two different runs, not one compared twice

@@ -66,6 +66,12 @@ class RandomSearch(Solver):
     }
     default_budget: ClassVar[int | None] = 200
 
+    def warm(self):
+        log = os.environ.get("TOY_WARM_LOG")  # tests of the solver warm hook: who called it
+        if log:
+            with open(log, "a") as fh:
+                fh.write(f"{os.getpid()}\n")
+
     def _minimize(self, problem, budget, rng):
         run_index = rng.bit_generator.seed_seq.spawn_key[-1]  # the runner's k (tests only)
         nit = 0
