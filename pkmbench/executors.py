@@ -23,6 +23,7 @@ what it started too), and the executors turn SIGTERM into `Terminated` so that t
 from __future__ import annotations
 
 import asyncio
+import gc
 import json
 import logging
 import multiprocessing as mp
@@ -193,16 +194,19 @@ class _Child:
     def waitables(self) -> list[Any]:
         return [self.conn, self.proc.sentinel]
 
-    def collect(self) -> dict[str, Any]:
-        """The record of a child whose pipe or sentinel is ready (it sent, or it died)."""
-        rec = None
+    def receive(self) -> dict[str, Any] | None:
+        """The record of a child whose pipe or sentinel is ready; None when it died without one."""
         try:
             if self.conn.poll():
-                rec = self.conn.recv()
+                return self.conn.recv()
         except (EOFError, OSError):
-            rec = None
+            return None
         except Exception as e:  # a record that does not unpickle
-            rec = _failed(self.spec, f"the run's record could not be received: {type(e).__name__}: {e}")
+            return _failed(self.spec, f"the run's record could not be received: {type(e).__name__}: {e}")
+        return None
+
+    def finish(self, rec: dict[str, Any] | None) -> dict[str, Any]:
+        """Reap the child after `receive`; a child that sent nothing gets a record saying how it ended."""
         if rec is None:
             self.proc.join(timeout=5.0)
             if self.forked:
@@ -284,22 +288,27 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
     warmed: set[str] = set()
     pending = iter(specs)  # consumed lazily: a huge plan is never held in memory
     running: list[_Child] = []
+    received: list[tuple[_Child, dict[str, Any] | None]] = []  # finished, not yet reaped and yielded
     exhausted = False
     limits = threadpool_limits(limits=1) if forked else None  # inherited by every forked run
-    import gc
     if forked:
-        gc.freeze()
+        gc.freeze()  # a child's collections need not walk (and copy) the parent's objects
+
+    def start_more() -> None:
+        nonlocal exhausted
+        while not exhausted and len(running) < jobs:
+            spec = next(pending, None)
+            if spec is None:
+                exhausted = True
+            else:
+                if forked:
+                    warm_problem(spec.problem, spec.params, warmed)
+                    warm_plugin("solver", spec.solver, spec.options, warmed)
+                running.append(_Child(ctx, task, spec, timeout, memory_mb))
+
     try:
         while True:
-            while not exhausted and len(running) < jobs:
-                spec = next(pending, None)
-                if spec is None:
-                    exhausted = True
-                else:
-                    if forked:
-                        warm_problem(spec.problem, spec.params, warmed)
-                        warm_plugin("solver", spec.solver, spec.options, warmed)
-                    running.append(_Child(ctx, task, spec, timeout, memory_mb))
+            start_more()
             if not running:
                 return
             deadlines = [c.deadline for c in running if c.deadline is not None]
@@ -309,14 +318,20 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
             for child in list(running):
                 if ready.intersection(child.waitables):
                     running.remove(child)
-                    yield child.spec, child.collect()
+                    received.append((child, child.receive()))
                 elif child.deadline is not None and now >= child.deadline:
                     running.remove(child)
                     child.close()
-                    yield child.spec, _failed(child.spec, timeout_message(timeout), stop_reason="timeout",
-                                              wall_s=timeout)
+                    received.append((child, _failed(child.spec, timeout_message(timeout),
+                                                    stop_reason="timeout", wall_s=timeout)))
+            # the next runs start before the finished ones are reaped and their records
+            # stored, so that this process's share of a run overlaps the next one
+            start_more()
+            while received:
+                child, rec = received.pop(0)
+                yield child.spec, (rec if child.conn.closed else child.finish(rec))
     finally:
-        for child in running:
+        for child in running + [c for c, _ in received]:
             child.close()
         if limits is not None:
             limits.restore_original_limits()
