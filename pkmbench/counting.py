@@ -83,12 +83,13 @@ class CountedProblem:
     def evaluate(self, X: Any) -> Evaluation:
         """Evaluate (and count) a population; see `Problem.evaluate`."""
         X = self.__problem.as_population(X)
-        if self.remaining <= 0:
+        remaining = self.remaining
+        if remaining <= 0:
             self.exhausted = True
             raise BudgetExhausted(f"budget of {self.budget} evaluations used up")
-        over = len(X) > self.remaining
+        over = len(X) > remaining
         if over:
-            X = X[: int(self.remaining)]
+            X = X[: int(remaining)]
         t0 = time.perf_counter()
         try:
             ev = self.__problem.evaluate(X)
@@ -116,7 +117,7 @@ class CountedProblem:
             if ev.violation[i] < self.v_least:
                 self.v_least = float(ev.violation[i])
                 self.x_least = X[i].copy()
-        if not ev.f.min() < self.fun:  # the common case: no improvement in this batch
+        if not np.minimum.reduce(ev.f) < self.fun:  # the common case: no improvement in this batch
             return
         running = np.minimum.accumulate(np.concatenate([[self.fun], ev.f]))
         improved = np.flatnonzero(running[1:] < running[:-1])

@@ -3,8 +3,8 @@
 `pkmbench run` ends with the report, whose libraries (scipy.stats, matplotlib) take
 about a second to import. Imported in the parent they would add to the command's
 serial time; `Preloaded` forks a child before the runs start, the child imports them
-while the runs execute (on a core the runs leave idle, or alongside the parent's
-kernel compilation), and the report is then written there.
+while the runs execute (at a lower priority, on a core the runs leave idle, or
+alongside the parent's kernel compilation), and the report is then written there.
 
 The child only ever runs pkmbench's own report code. Whatever goes wrong in it (an
 exception, its death, no ``fork`` on the platform) makes `Preloaded.call` run the
@@ -29,6 +29,10 @@ def _child_main(conn: Any, preload: Callable[[], None], parent_pid: int) -> None
     die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:  # the runs come first: this child takes a core only when a run leaves one idle
+        os.nice(10)
+    except OSError:
+        pass
     try:
         preload()
     except Exception:  # noqa: BLE001 - the call imports again and fails or not on its own

@@ -123,6 +123,10 @@ class Evaluation:
         return len(self.f)
 
 
+_FLOAT = np.dtype(float)
+_min, _max = np.minimum.reduce, np.maximum.reduce
+
+
 def box_violation(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Normalized distance of each design outside the box, summed over coordinates.
 
@@ -244,7 +248,10 @@ class Problem:
         ContractError
             When the plugin's ``_evaluate`` returns something that breaks the contract.
         """
-        X = self.as_population(X)
+        if not (type(X) is np.ndarray and X.dtype == _FLOAT and X.ndim == 2):  # a population already?
+            X = self.as_population(X)
+        elif X.shape[1] != self.dim:
+            X = self.as_population(X)  # raises, naming the variables
         n = len(X)
         if n == 0:
             return Evaluation(np.empty(0), np.empty(0))
@@ -263,6 +270,16 @@ class Problem:
         """Call ``_evaluate`` and check its output (see the class docstring)."""
         n = len(X)
         out = self._evaluate(X)
+        if type(out) is tuple and len(out) == 2:  # fast path: float arrays of shape (n,), few reductions
+            f, v = out
+            if (type(f) is np.ndarray and type(v) is np.ndarray and f.dtype == _FLOAT and v.dtype == _FLOAT
+                    and f.shape == v.shape == (n,)):
+                # violation finite and >= 0 (NaN fails min >= 0), f neither -inf nor NaN
+                if _min(v) >= 0.0 and _max(v) < np.inf and _min(f) > -np.inf:
+                    feasible = v == 0.0
+                    # and f finite where feasible
+                    if _max(f) < np.inf or _max(np.where(feasible, f, 0.0)) < np.inf:
+                        return np.where(feasible, f, np.inf), v
         if not (isinstance(out, tuple) and len(out) == 2):
             raise self._breach(f"_evaluate must return a tuple (f, violation), got "
                                f"{type(out).__name__}")
@@ -276,11 +293,6 @@ class Problem:
                 raise self._breach(f"{what} has shape {a.shape} for {n} designs, expected ({n},)")
             arrays.append(a.reshape(n))
         f, v = arrays
-        feasible = v == 0.0
-        # fast path, a few reductions: violation finite and >= 0, f finite where feasible
-        if v.min() >= 0.0 and np.isfinite(v.max()) and np.isfinite(f[feasible]).all() \
-                and not f.min() == -np.inf:
-            return np.where(feasible, f, np.inf), v
         if np.any(v < 0.0):
             i = int(np.flatnonzero(v < 0.0)[0])
             raise self._breach(f"violation {float(v[i])!r} < 0 (design {i}); it must be >= 0")
