@@ -43,9 +43,13 @@ from pkmbench.globalrng import isolated_global_rng
 from pkmbench.constraints import feasible_start, initial_simplex, penalty
 from pkmbench.runner import RunSpec, execute
 
-#: evaluation budget per adapter for the timing (None: the solver's own termination)
+#: crc-eai's default budget: what `pkmbench run --problem crc-eai` gives every solver
+DEFAULT = pkmbench.get_problem("crc-eai").default_budget
+#: evaluation budget per adapter for the timing (None: the solver's own termination, which
+#: for scipy-nm comes long before the default budget); nevergrad's at a fraction of the
+#: default, or the script would take most of an hour (its runs are long: fixed costs vanish)
 BUDGETS: dict[str, int | None] = {
-    "scipy-nm": None, "scipy-de": 6_000, "pymoo-ga": 6_000, "pyswarms-pso": 6_000,
+    "scipy-nm": None, "scipy-de": DEFAULT, "pymoo-ga": DEFAULT, "pyswarms-pso": DEFAULT,
     "nevergrad-ngopt": 600, "nevergrad-cma": 3_000, "nevergrad-de": 3_000, "nevergrad-pso": 3_000,
 }
 

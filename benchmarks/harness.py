@@ -8,6 +8,8 @@ Prints, measured side by side in one session on this machine:
   (best of ``--repeats`` interleaved runs, whole command including start-up and report),
   the speed-up and the parallel efficiency of each setting: the sum of the runs' own wall
   times over (jobs x the command's wall time);
+* the run phase alone (the same plan through the executor in this process, plugins
+  warmed): the executor's efficiency without interpreter start-up and report;
 * the per-run start-up cost of isolation: the same trivial runs (a 10-evaluation budget)
   in this process and each in a child process of its own, mean per run;
 * per solver, the ratio of solver overhead (wall - objective time) to objective time;
@@ -94,6 +96,35 @@ def isolation_overhead(runs: int, repeats: int) -> tuple[float, float]:
     return best["in-process"], best["isolated"]
 
 
+def executor_efficiency(solvers: str, seeds: int, args: str, jobs: int) -> tuple[float, float, float]:
+    """The run phase alone, in this process: (wall, sum of the runs' walls, efficiency).
+
+    The same plan as the command (``--budget`` taken from ``args``) through the local
+    executor that ``--jobs`` uses, after the plugins are warmed as `pkmbench run` does:
+    no interpreter start-up, planning or report, so what is left below 1 is the
+    executor's own cost (forking, collecting, storing nothing) and the tail where
+    fewer runs than jobs remain.
+    """
+    from pkmbench.executors import ProcessExecutor, warm_plugin
+    from pkmbench.runner import BenchmarkConfig, execute, plan
+    from pkmbench.suite import Instance
+
+    words = shlex.split(args)
+    budget: int | str | None = None
+    if "--budget" in words:
+        value = words[words.index("--budget") + 1]
+        budget = value if value == "own" else int(value)
+    cfg = BenchmarkConfig([Instance("crc-eai", "crc-eai")], solvers.split(","), seeds=seeds, budget=budget)
+    specs = list(plan(cfg).specs())
+    warm_plugin("problem", "crc-eai", {})
+    for s in solvers.split(","):
+        warm_plugin("solver", s, {})
+    t = time.perf_counter()
+    walls = [rec["wall_s"] for _spec, rec in ProcessExecutor(jobs).run(execute, specs)]
+    wall = time.perf_counter() - t
+    return wall, sum(walls), sum(walls) / (jobs * wall)
+
+
 def _strip(recs: list[dict]) -> list[dict]:
     return sorted(({k: v for k, v in r.items() if k not in TIMING} for r in recs), key=lambda r: r["run_id"])
 
@@ -147,6 +178,14 @@ def main() -> None:
         print(f"baseline {args.baseline_python} (run ... {args.baseline_args}), interleaved with the above:")
         print(f"  --jobs 1: {b1:7.1f} s wall, current/baseline {w1 / b1:.2f}")
         print(f"  --jobs 2: {b2:7.1f} s wall, current/baseline {w2 / b2:.2f}")
+
+    print("the run phase alone (this process, plugins warmed, no start-up or report), best of "
+          f"{args.repeats}:")
+    for jobs in (1, 2):
+        best = min((executor_efficiency(args.solvers, args.seeds, args.args, jobs)
+                    for _ in range(args.repeats)), key=lambda r: r[0])
+        print(f"  --jobs {jobs}: {best[0]:6.2f} s wall, runs {best[1]:6.2f} s, "
+              f"executor efficiency {best[2]:5.1%}")
 
     inproc, isolated = isolation_overhead(args.trivial_runs, args.repeats)
     print(f"isolation start-up, {args.trivial_runs} trivial runs (budget 10): {inproc * 1e3:.1f} ms per run "

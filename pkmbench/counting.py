@@ -12,6 +12,8 @@ from .problem import Evaluation, Problem
 
 __all__ = ["CountedProblem"]
 
+_FLOAT = np.dtype(float)
+
 
 class CountedProblem:
     """Wraps a `Problem` to count evaluations, trace the best feasible value and enforce a budget.
@@ -82,7 +84,9 @@ class CountedProblem:
 
     def evaluate(self, X: Any) -> Evaluation:
         """Evaluate (and count) a population; see `Problem.evaluate`."""
-        X = self.__problem.as_population(X)
+        if not (type(X) is np.ndarray and X.dtype == _FLOAT and X.ndim == 2
+                and X.shape[1] == self.__problem.dim):  # else converted, or an error before counting
+            X = self.__problem.as_population(X)
         remaining = self.remaining
         if remaining <= 0:
             self.exhausted = True
@@ -117,6 +121,12 @@ class CountedProblem:
             if ev.violation[i] < self.v_least:
                 self.v_least = float(ev.violation[i])
                 self.x_least = X[i].copy()
+        if len(X) == 1:  # one design (simplex and line-search methods): no arrays needed
+            f = float(ev.f[0])
+            if f < self.fun:
+                self.trace.append([start + 1, f])
+                self.fun, self.x = f, X[0].copy()
+            return
         if not np.minimum.reduce(ev.f) < self.fun:  # the common case: no improvement in this batch
             return
         running = np.minimum.accumulate(np.concatenate([[self.fun], ev.f]))

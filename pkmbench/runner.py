@@ -406,6 +406,13 @@ def _diagnostics(problem: Any, x: Any) -> dict[str, Any]:
 
 def json_safe(obj: Any) -> Any:
     """Numbers as floats, non-finite ones as None, containers recursively (for strict JSON)."""
+    t = type(obj)  # the exact built-in types first: a record's trace is thousands of them
+    if t is float:
+        return obj if math.isfinite(obj) else None
+    if t is int or t is str or t is bool or obj is None:
+        return obj
+    if t is list:
+        return [json_safe(v) for v in obj]
     if isinstance(obj, dict):
         return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple, np.ndarray)):
