@@ -170,6 +170,11 @@ def main() -> None:
         extra = "(the paper: 78.6 min in MATLAB)" if jobs == 1 else \
             f"speed-up x{w1 / w2:.2f}, identical records: {_strip(r1) == _strip(r2)}"
         print(f"  --jobs {jobs}: {w:7.1f} s wall, parallel efficiency {eff:5.1%}   {extra}")
+    serial = w1 - sum(r["wall_s"] for r in r1)
+    runs2 = sum(r["wall_s"] for r in r2)
+    print(f"  serial part of --jobs 1 (start-up, kernel load, report, between runs): {serial:.2f} s; "
+          f"with it, --jobs 2 can reach at most {runs2 / (2 * serial + runs2):.1%} efficiency "
+          f"(its runs' {runs2:.2f} s over two cores, the serial part on one)")
     print(f"  (best of {args.repeats} interleaved runs each; all: jobs 1 "
           f"{', '.join(f'{w:.1f}' for w in walls['current', 1])} s, jobs 2 "
           f"{', '.join(f'{w:.1f}' for w in walls['current', 2])} s)")

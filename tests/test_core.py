@@ -116,6 +116,28 @@ def test_trace_credits_the_first_design_reaching_a_value(toy):
     assert c.trace == [[1, 9.0], [2, 4.0], [4, 1.0]]
 
 
+def test_one_design_at_a_time_gives_the_batch_trace_best_and_least_violation(toy):
+    """The one-design path of the counter against the batch path, on the same sequence."""
+    rng = np.random.default_rng(7)
+    X = rng.uniform(-2.2, 2.2, (60, 2))  # some outside the box; x0 + x1 >= 1 cuts it: all kinds
+    batch, single = (CountedProblem(pkmbench.get_problem("toy-constrained")) for _ in range(2))
+    batch.evaluate(X[:30])
+    batch.evaluate(X[30:])
+    for x in X:
+        single.evaluate(x)  # a (d,) design, promoted
+    assert single.trace == batch.trace and len(batch.trace) >= 3
+    assert single.fun == batch.fun and np.array_equal(single.x, batch.x)
+    assert single.v_least == batch.v_least and np.array_equal(single.x_least, batch.x_least)
+    # and by hand: the trace is the running minimum of f over the feasible designs
+    ev = pkmbench.get_problem("toy-constrained").evaluate(X)
+    best, expected = np.inf, []
+    for i, f in enumerate(ev.f):
+        if f < best:
+            best = f
+            expected.append([i + 1, float(f)])
+    assert batch.trace == expected
+
+
 def pkmbench_center():
     import toyplug
 
