@@ -3,6 +3,16 @@
 Same formulas and the same eigenvalue method as ``model.py`` (the numpy fallback and
 test oracle), without temporaries. Importing this module needs numba; ``problem.py``
 falls back to ``model.py`` when it is missing or ``PKMBENCH_NO_NUMBA=1``.
+
+One shortcut, exact in its result (the same terms, f_raw and worst point, bit for bit):
+the eigenvalues (`_sym3_extremes`, most of the time of a point) of a point without a cap
+term for sure (``det G / tr(G)^3`` or the bound below shows ``1 / kappa > 1 / kappa_max``)
+are deferred to the end of the design; there they are computed in decreasing order of a
+cheap upper bound of kappa^2 (`_kappa2_bound`, vectorized over the deferred points) until
+the bound is below the largest kappa found. A skipped point's kappa is below the maximum
+and its cap term is 0.0 (adding it would change nothing); the points with a possible cap
+term are computed in point order, so the cap sum adds the same numbers in the same order,
+and ties of the largest kappa go to the first point, as in point order.
 """
 
 from __future__ import annotations
@@ -15,6 +25,13 @@ from numba import njit
 from .model import COS_PHI, ISOTROPIC, SIN_PHI, Settings, sample_offsets
 
 __all__ = ["evaluate_terms", "warm"]
+
+#: Newton steps of `_kappa2_bound` after the first (each one a division per root)
+_NEWTON = 2
+#: relative margin of the kappa^2 bound: covers the rounding of the bound and of the eigenvalues
+_KAPPA2_MARGIN = 2e-8
+#: the bound is used only below this kappa^2, where the eigenvalues' rounding is far below the margin
+_KAPPA2_TRUSTED = 1e4
 
 
 @njit(cache=True, error_model="numpy")
@@ -77,6 +94,48 @@ def _sym3_extremes(g00, g11, g22, g01, g02, g12, det_g):
     return lmax, lmin
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _kappa2_bound(g00, g11, g22, g01, g02, g12):
+    """An upper bound of kappa^2 = lambda_max / lambda_min of G, or NaN or inf where there is none.
+
+    From the characteristic polynomial of ``(G - q I) / p``, ``beta^3 - 3 beta = 2 r`` (the
+    trigonometric method's q, p, r): Newton steps from beta = 2 (from -2) stay above its
+    largest (below its smallest) root, because the cubic is convex for beta > 0 (concave for
+    beta < 0) and increasing beyond its extreme roots, which bounds lambda_max from above and
+    lambda_min from below. `_KAPPA2_MARGIN` covers the rounding of both this bound and
+    `_sym3_extremes` (far below the bound's own slack, far above the rounding).
+    """
+    q = (g00 + g11 + g22) / 3.0
+    a00 = g00 - q
+    a11 = g11 - q
+    a22 = g22 - q
+    p = math.sqrt((a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (g01 * g01 + g02 * g02 + g12 * g12)) / 6.0)
+    det_a = a00 * (a11 * a22 - g12 * g12) - g01 * (g01 * a22 - g12 * g02) + g02 * (g01 * g12 - a11 * g02)
+    ps = p if p > 0.0 else 1.0
+    r = det_a / (2.0 * (ps * ps * ps))
+    r = r if r > -1.0 else -1.0   # noqa: FURB136 (a select, not a call: it vectorizes)
+    r = r if r < 1.0 else 1.0     # noqa: FURB136
+    r2 = 2.0 * r
+    hi = 2.0 - (2.0 - r2) / 9.0     # one Newton step from 2 and from -2
+    lo = (r2 - 16.0) / 9.0
+    for _ in range(_NEWTON):
+        hi = hi - (hi * hi * hi - 3.0 * hi - r2) / (3.0 * hi * hi - 3.0)
+        lo = lo - (lo * lo * lo - 3.0 * lo - r2) / (3.0 * lo * lo - 3.0)
+    lower = q + p * lo
+    return (q + p * hi) / lower * (1.0 + _KAPPA2_MARGIN) if lower > 0.0 else math.inf
+
+
+@njit(cache=True, error_model="numpy")
+def _kappa2_bounds(nd, g00, g11, g22, g01, g02, g12, kb):
+    """``kb[t]``: `_kappa2_bound` of entry t < nd, inf where it is not below `_KAPPA2_TRUSTED`.
+
+    Branch-free over flat arrays, so that LLVM vectorizes it over the entries.
+    """
+    for t in range(nd):
+        k2 = _kappa2_bound(g00[t], g11[t], g22[t], g01[t], g02[t], g12[t])
+        kb[t] = k2 if k2 < _KAPPA2_TRUSTED else math.inf
+
+
 @njit(cache=True, error_model="numpy")
 def _terms(X, px, py, dz, cphi, sphi, s_max, cap, t_min, t_max, sin_g, full, terms, f_raw, worst):
     n = X.shape[0]
@@ -98,6 +157,19 @@ def _terms(X, px, py, dz, cphi, sphi, s_max, cap, t_min, t_max, sin_g, full, ter
     cos_half = math.cos(0.5 * (t_max - t_min))
     # lambda = sigma_min / sigma_max >= sqrt(det G / tr(G)^3): above this, no cap term for sure
     cap_sure2 = (cap * (1.0 + 1e-9)) ** 2
+    # a kappa^2 bound below this: no cap term for sure either (1 / kappa > cap (1 + 5e-8))
+    cap_bound2 = min(_KAPPA2_TRUSTED, (1.0 - 1e-7) / (cap * cap))
+    # the deferred points, without a cap term for sure: their kappa matters only if it can be the
+    # largest. G's entries, det G, the kappa^2 bound and the point's index
+    d00 = np.empty(P)
+    d11 = np.empty(P)
+    d22 = np.empty(P)
+    d01 = np.empty(P)
+    d02 = np.empty(P)
+    d12 = np.empty(P)
+    ddet = np.empty(P)
+    dkb = np.empty(P)
+    dj = np.empty(P, dtype=np.int64)
     for i in range(n):
         a = X[i, 0]
         b = X[i, 1]
@@ -113,6 +185,7 @@ def _terms(X, px, py, dz, cphi, sphi, s_max, cap, t_min, t_max, sin_g, full, ter
         partial = False
         budget = max(0.0, a + b - s_max)
         wj = -1
+        nd = 0
         a2b2 = a * a - b * b
         inv_b3 = 1.0 / (b * b * b)
         cone_lo = sin_g * b * (1.0 - 1e-12)
@@ -167,9 +240,24 @@ def _terms(X, px, py, dz, cphi, sphi, s_max, cap, t_min, t_max, sin_g, full, ter
             g12 = bx[1] * bx[2] + by[1] * by[2] + bz[1] * bz[2]
             det_j = det_b / (ds[0] * ds[1] * ds[2])
             tr = g00 + g11 + g22
-            if (not full and budget + reach + arm + cone + assembly + capv > 0.0
-                    and det_j * det_j > cap_sure2 * tr * tr * tr):
+            no_cap = det_j * det_j > cap_sure2 * tr * tr * tr
+            if not full and no_cap and budget + reach + arm + cone + assembly + capv > 0.0:
                 partial = True    # already infeasible and no cap term here: kappa cannot matter
+                continue
+            if not no_cap:
+                no_cap = _kappa2_bound(g00, g11, g22, g01, g02, g12) < cap_bound2
+            if no_cap:
+                # a cap term of exactly 0 whether computed or not: kappa only if it can be the largest
+                if not partial:
+                    d00[nd] = g00
+                    d11[nd] = g11
+                    d22[nd] = g22
+                    d01[nd] = g01
+                    d02[nd] = g02
+                    d12[nd] = g12
+                    ddet[nd] = det_j * det_j
+                    dj[nd] = j
+                    nd += 1
                 continue
             lmax, lmin = _sym3_extremes(g00, g11, g22, g01, g02, g12, det_j * det_j)
             if lmin > 0.0:
@@ -178,9 +266,29 @@ def _terms(X, px, py, dz, cphi, sphi, s_max, cap, t_min, t_max, sin_g, full, ter
             else:
                 kap = math.inf
                 capv += cap
-            if kap > fmax:
+            if kap > fmax:    # in point order: the first point of the largest kappa
                 fmax = kap
                 wj = j
+        if nd > 0 and not partial:
+            # the deferred points, largest bound first, while the bound is not below the largest
+            # kappa: (fmax, wj) end as in point order, the largest kappa and its first point
+            _kappa2_bounds(nd, d00, d11, d22, d01, d02, d12, dkb)
+            while True:
+                kbest = -1.0
+                m = -1
+                for t in range(nd):
+                    if dkb[t] > kbest:
+                        kbest = dkb[t]
+                        m = t
+                if m < 0 or (fmax >= 0.0 and kbest < fmax * fmax):
+                    break
+                dkb[m] = -1.0
+                lmax, lmin = _sym3_extremes(d00[m], d11[m], d22[m], d01[m], d02[m], d12[m], ddet[m])
+                kap = math.sqrt(lmax / lmin) if lmin > 0.0 else math.inf
+                j = dj[m]
+                if kap > fmax or (kap == fmax and j < wj):
+                    fmax = kap
+                    wj = j
         terms[i, 0] = budget
         terms[i, 1] = reach
         terms[i, 2] = arm
@@ -191,6 +299,20 @@ def _terms(X, px, py, dz, cphi, sphi, s_max, cap, t_min, t_max, sin_g, full, ter
         worst[i] = -1 if partial else wj
 
 
+#: `sample_offsets` by cylinder height (the kernel only reads them)
+_OFFSETS: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _sample_offsets(H: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`sample_offsets(H)`, computed once per height (it costs more than evaluating 3 designs)."""
+    o = _OFFSETS.get(H)
+    if o is None:
+        if len(_OFFSETS) >= 64:
+            _OFFSETS.clear()
+        o = _OFFSETS[H] = tuple(np.ascontiguousarray(v, dtype=np.float64) for v in sample_offsets(H))
+    return o
+
+
 def evaluate_terms(X: np.ndarray, s: Settings, offsets: tuple[np.ndarray, ...] | None = None,
                    full: bool = True):
     """Same as `model.evaluate_terms` (``offsets`` as in `model.point_arrays`), compiled.
@@ -198,14 +320,16 @@ def evaluate_terms(X: np.ndarray, s: Settings, offsets: tuple[np.ndarray, ...] |
     With ``full=False`` (what `DeltaCyl._evaluate` uses) the kernel skips the eigenvalues at
     the points of a design that is already infeasible and whose cap term is provably 0
     (``det G / tr(G)^3 > (1 / kappa_max)^2``): the terms are the same, but ``f_raw`` is then
-    inf and ``worst`` -1 for such designs (their f is inf anyway).
+    inf and ``worst`` -1 for such designs (their f is inf anyway). In both modes it skips
+    the eigenvalues of points that provably have no cap term and a kappa below the largest
+    (see the module docstring), which changes no output.
     """
     from .model import Terms
 
     X = np.ascontiguousarray(X, dtype=np.float64)
     n = X.shape[0]
-    px, py, dz = sample_offsets(s.H) if offsets is None else (np.ascontiguousarray(o, dtype=np.float64)
-                                                              for o in offsets)
+    px, py, dz = _sample_offsets(s.H) if offsets is None else (np.ascontiguousarray(o, dtype=np.float64)
+                                                               for o in offsets)
     terms = np.empty((n, 6))
     f_raw = np.empty(n)
     worst = np.empty(n, dtype=np.int64)
