@@ -14,7 +14,7 @@ from pkmbench.constraints import penalty
 from pkmbench.globalrng import isolated_global_rng
 
 __all__ = ["NevergradSolver", "NevergradNGOpt", "NevergradCMA", "NevergradDE", "NevergradPSO",
-           "apply_numpy_compat", "shutdown"]
+           "apply_numpy_compat", "import_nevergrad", "shutdown"]
 
 
 def _float_compat(x: Any = 0.0) -> float:
@@ -22,6 +22,15 @@ def _float_compat(x: Any = 0.0) -> float:
     if isinstance(x, np.ndarray) and x.ndim and x.size == 1:
         x = x.reshape(())
     return builtins.float(x)
+
+
+def import_nevergrad() -> Any:
+    """nevergrad, imported with numpy's global RNG isolated (its import draws from it) and patched."""
+    with isolated_global_rng(0):
+        import nevergrad as ng
+
+        apply_numpy_compat()
+    return ng
 
 
 def apply_numpy_compat() -> bool:
@@ -99,11 +108,12 @@ class NevergradSolver(Solver):
     # warnings filters (catch_warnings); recast optimizers (NGOpt's metamodel) run threads
     thread_safe: ClassVar[bool] = False
 
-    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
-        with isolated_global_rng(0):  # importing nevergrad draws from numpy's global state
-            import nevergrad as ng
+    def warm(self) -> None:
+        """Import nevergrad (about 2 s) before runs are forked, so that no run's time includes it."""
+        import_nevergrad()
 
-            apply_numpy_compat()
+    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
+        ng = import_nevergrad()
         budget = budget or type(self).default_budget or 3000
         k = self.options["num_workers"]
         lb, ub = problem.lower, problem.upper

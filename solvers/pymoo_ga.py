@@ -36,6 +36,12 @@ class PymooGA(Solver):
     default_budget: ClassVar[int | None] = 60_030
     requires: ClassVar[tuple[str, ...]] = ("pymoo",)
 
+    def warm(self) -> None:
+        """Import pymoo's GA before runs are forked, so that no run's time includes it."""
+        import pymoo.algorithms.soo.nonconvex.ga  # noqa: F401
+        import pymoo.core.problem  # noqa: F401
+        import pymoo.optimize  # noqa: F401
+
     def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
         from pymoo.algorithms.soo.nonconvex.ga import GA
         from pymoo.core.problem import Problem as PymooProblem

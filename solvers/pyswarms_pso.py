@@ -105,6 +105,11 @@ class PyswarmsPSO(Solver):
     # import changes the cwd and the root logger
     thread_safe: ClassVar[bool] = False
 
+    def warm(self) -> None:
+        """Import pyswarms (quietly, see `import_pyswarms`) before runs are forked."""
+        import_pyswarms()
+        import pyswarms.single  # noqa: F401
+
     def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
         import_pyswarms()
         from pyswarms.single import GlobalBestPSO

@@ -35,6 +35,10 @@ class ScipyDE(Solver):
     default_budget: ClassVar[int | None] = 30_000
     requires: ClassVar[tuple[str, ...]] = ("scipy",)
 
+    def warm(self) -> None:
+        """Import scipy.optimize before runs are forked, so that no run's time includes it."""
+        import scipy.optimize  # noqa: F401
+
     def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
         from scipy.optimize import differential_evolution
 
