@@ -160,8 +160,13 @@ def test_two_runs_on_one_directory_never_interleave(toy, tmp_path):
     deadline = time.time() + 60
     while not (out / "manifest.json").exists() and time.time() < deadline:
         time.sleep(0.05)
+    # both start at once while the first holds the lock (its runs take 2.4 s), so that a
+    # loaded machine cannot make the second start only after the first has finished
+    waiting = subprocess.Popen(cmd + ["--wait"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=env)
     refused = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
-    waited = subprocess.run(cmd + ["--wait"], capture_output=True, text=True, env=env, timeout=120)
+    out_w, err_w = waiting.communicate(timeout=120)
+    waited = subprocess.CompletedProcess(waiting.args, waiting.returncode, out_w, err_w)
     first.communicate(timeout=120)
     assert first.returncode == 0
     assert refused.returncode == 2
