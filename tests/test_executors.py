@@ -60,8 +60,10 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy):
 
     builtins = _builtin_solvers()
     assert len(builtins) >= 11
-    # crc-eai first: a Dask worker's fork server warms the first instance it runs
-    specs = (_specs("crc-eai", builtins, 1, 240)
+    # crc-eai first: a Dask worker's fork server warms the first instance it runs; NGOpt at
+    # half the budget (its metamodel makes it 2 s at 240 evaluations, the others 0.02 to 0.3 s)
+    slow = "nevergrad-ngopt"
+    specs = (_specs("crc-eai", [s for s in builtins if s != slow], 1, 240) + _specs("crc-eai", [slow], 1, 120)
              + _specs("toy-sphere", ["toy-random"], 3, 60))
     serial = _collect(SerialExecutor(), specs)
     results = {"isolated, 1 job": _collect(ProcessExecutor(1), specs),
