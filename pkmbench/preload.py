@@ -114,6 +114,10 @@ class Preloaded:
             status, value = conn.recv()
         except (EOFError, OSError) as e:
             status, value = "error", f"the child ended without a result ({type(e).__name__})"
+        except BaseException:  # Ctrl-C or SIGTERM while the child works: do not wait for it
+            if self._proc.exitcode is None:
+                self._proc.kill()
+            raise
         finally:
             conn.close()
             self._reap()

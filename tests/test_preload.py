@@ -96,3 +96,26 @@ def test_console_script_exit_status_and_output_survive_the_fast_exit(toy, tmp_pa
     assert sorted(r["status"] for r in recs) == ["failed", "ok", "ok"]
     usage = cli("run", "--problem", "toy-sphere", "--seeds", "x")
     assert usage.returncode == 2 and "--seeds" in usage.stderr
+
+
+def _sleep_long() -> None:
+    import time
+
+    time.sleep(60)
+
+
+@linux_only
+def test_an_interrupted_call_kills_the_child_at_once():
+    import threading
+    import time
+
+    pre = Preloaded(lambda: None)
+    pid = pre._proc.pid
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    t = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        pre.call(_sleep_long)
+    assert time.monotonic() - t < 3  # not the 60 s of the call, nor the 5 s of a polite join
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)  # reaped
