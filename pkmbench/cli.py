@@ -427,14 +427,15 @@ def script() -> None:
     import logging
 
     logging.shutdown()
+    flushed = True
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except (OSError, ValueError):  # a closed pipe: the normal exit would not fare better
-            pass
+        except (OSError, ValueError):  # a closed pipe (| head): exit 120 as Python itself would
+            flushed = False
     if code is None:
         code = 0
     elif not isinstance(code, int):  # sys.exit("text") prints the text and exits 1
         print(code, file=sys.stderr, flush=True)
         code = 1
-    os._exit(code)
+    os._exit(120 if code == 0 and not flushed else code)

@@ -326,7 +326,13 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
                                                     stop_reason="timeout", wall_s=timeout)))
             # the next runs start before the finished ones are reaped and their records
             # stored, so that this process's share of a run overlaps the next one
-            start_more()
+            try:
+                start_more()
+            except BaseException:  # no fork left, Ctrl-C: the finished runs are stored first
+                while received:
+                    child, rec = received.pop(0)
+                    yield child.spec, (rec if child.conn.closed else child.finish(rec))
+                raise
             while received:
                 child, rec = received.pop(0)
                 yield child.spec, (rec if child.conn.closed else child.finish(rec))

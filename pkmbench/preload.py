@@ -3,8 +3,9 @@
 `pkmbench run` ends with the report, whose libraries (scipy.stats, matplotlib) take
 about a second to import. Imported in the parent they would add to the command's
 serial time; `Preloaded` forks a child before the runs start, the child imports them
-while the runs execute (at a lower priority, on a core the runs leave idle, or
-alongside the parent's kernel compilation), and the report is then written there.
+while the runs execute (on a core the runs leave idle, or alongside the parent's
+kernel compilation), and the report is then written there. (It keeps its priority: a
+lowered one could not be raised again for the report, which the parent waits for.)
 
 The child only ever runs pkmbench's own report code. Whatever goes wrong in it (an
 exception, its death, no ``fork`` on the platform) makes `Preloaded.call` run the
@@ -29,10 +30,6 @@ def _child_main(conn: Any, preload: Callable[[], None], parent_pid: int) -> None
     die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    try:  # the runs come first: this child takes a core only when a run leaves one idle
-        os.nice(10)
-    except OSError:
-        pass
     try:
         preload()
     except Exception:  # noqa: BLE001 - the call imports again and fails or not on its own
@@ -110,13 +107,18 @@ class Preloaded:
             return fn(**kwargs)
         conn, self._conn = self._conn, None
         try:
-            conn.send((fn, kwargs))
-            status, value = conn.recv()
+            try:
+                conn.send((fn, kwargs))
+            except (EOFError, OSError):
+                raise
+            except Exception as e:  # noqa: BLE001 - e.g. an unpicklable argument: call it here
+                status, value = "error", f"the call could not be sent: {type(e).__name__}: {e}"
+            else:
+                status, value = conn.recv()
         except (EOFError, OSError) as e:
             status, value = "error", f"the child ended without a result ({type(e).__name__})"
         except BaseException:  # Ctrl-C or SIGTERM while the child works: do not wait for it
-            if self._proc.exitcode is None:
-                self._proc.kill()
+            self._kill()
             raise
         finally:
             conn.close()
@@ -127,15 +129,16 @@ class Preloaded:
         return fn(**kwargs)
 
     def close(self) -> None:
-        """End the child without a call (idempotent)."""
+        """End the child without a call, at once (it may still be importing); idempotent."""
         if self._conn is not None:
-            try:
-                self._conn.send(None)
-            except (OSError, ValueError):
-                pass
             self._conn.close()
             self._conn = None
+            self._kill()
         self._reap()
+
+    def _kill(self) -> None:
+        if self._proc is not None and self._proc.exitcode is None:
+            self._proc.kill()
 
     def _reap(self) -> None:
         if self._proc is None:

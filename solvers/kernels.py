@@ -78,6 +78,7 @@ def pso_move(X, V, P, g, r, w, c1, c2, span, lb, ub):  # pragma: no cover
 def warm() -> None:
     """Compile (or load from numba's cache) both kernels on a two-design input."""
     lb, ub = np.zeros(2), np.ones(2)
+    lb.flags.writeable = ub.flags.writeable = False  # as a problem's bounds: numba types them apart
     pop, kids = np.full((2, 2), 0.5), np.empty((2, 2))
     ga_offspring(pop, np.arange(2), np.array([0.5, 1.0]), np.full(6, 0.25), np.zeros(2, dtype=np.int64),
                  np.full(2, 0.25), np.full(2, 0.1), lb, ub, 0.8, 0.08, kids)

@@ -287,3 +287,18 @@ def test_solver_warm_hook_runs_in_the_parent_before_forking_never_in_a_run(toy, 
     pids = log.read_text().split()
     # each variant warmed here, by the runner and again (a no-op for a warm kernel) by the executor
     assert set(pids) == {str(os.getpid())} and len(pids) == 4
+
+
+def test_finished_runs_are_yielded_before_a_failure_to_start_the_next(toy):
+    """A failure while starting runs (no fork left, Ctrl-C) never loses a finished run's record."""
+    specs = _specs("toy-sphere", ["toy-random"], 3, 20)
+
+    def flaky():
+        yield from specs[:2]
+        raise OSError("Resource temporarily unavailable (fork)")
+
+    got = []
+    with pytest.raises(OSError, match="fork"):
+        for spec, rec in ProcessExecutor(1).run(execute, flaky()):
+            got.append((spec.run_id, rec["status"]))
+    assert got == [(specs[0].run_id, "ok"), (specs[1].run_id, "ok")]

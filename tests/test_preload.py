@@ -98,7 +98,22 @@ def test_console_script_exit_status_and_output_survive_the_fast_exit(toy, tmp_pa
     assert usage.returncode == 2 and "--seeds" in usage.stderr
 
 
-def _sleep_long() -> None:
+_INTERRUPTED = """
+import os, sys, time
+sys.path.insert(0, {tests!r})
+from pkmbench.preload import Preloaded
+import test_preload
+pre = Preloaded(lambda: None)
+print(pre._proc.pid, flush=True)
+t = time.monotonic()
+try:
+    pre.call(test_preload.sleep_long)
+except KeyboardInterrupt:
+    print(f"interrupted after {{time.monotonic() - t:.2f}} s", flush=True)
+"""
+
+
+def sleep_long() -> None:
     import time
 
     time.sleep(60)
@@ -106,16 +121,40 @@ def _sleep_long() -> None:
 
 @linux_only
 def test_an_interrupted_call_kills_the_child_at_once():
-    import threading
+    """Ctrl-C while the child writes the report: the parent neither waits for the call (60 s)
+    nor for a polite join (5 s). In a subprocess, so that no test runner sees the SIGINT."""
+    import subprocess
+    import time
+    from pathlib import Path
+
+    code = _INTERRUPTED.format(tests=str(Path(__file__).parent))
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    child = int(proc.stdout.readline())
+    time.sleep(0.5)  # the call is under way
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    seconds = float(out.split("interrupted after ")[1].split()[0])
+    assert 0.4 < seconds < 3
+    with pytest.raises(ProcessLookupError):
+        os.kill(child, 0)
+
+
+def _identity(x):
+    return x
+
+
+@linux_only
+def test_an_unpicklable_argument_and_an_early_close_fall_back_or_end_at_once():
     import time
 
     pre = Preloaded(lambda: None)
+    unpicklable = lambda: None  # noqa: E731
+    assert pre.call(_identity, x=unpicklable) is unpicklable  # called here
+    assert pre.error.startswith("the call could not be sent")
+    pre = Preloaded(lambda: time.sleep(30))  # a child still importing when the run ends early
     pid = pre._proc.pid
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
     t = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        pre.call(_sleep_long)
-    assert time.monotonic() - t < 3  # not the 60 s of the call, nor the 5 s of a polite join
+    pre.close()
+    assert time.monotonic() - t < 2
     with pytest.raises(ProcessLookupError):
-        os.kill(pid, 0)  # reaped
+        os.kill(pid, 0)
