@@ -8,11 +8,9 @@ from typing import Any
 import numpy as np
 
 from .errors import BudgetExhausted
-from .problem import Evaluation, Problem
+from .problem import _FLOAT, Evaluation, Problem
 
 __all__ = ["CountedProblem"]
-
-_FLOAT = np.dtype(float)
 
 
 class CountedProblem:

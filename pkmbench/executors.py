@@ -248,19 +248,13 @@ def _preimport() -> None:
     import threadpoolctl  # noqa: F401
 
 
-def warm_problem(problem: str, params: dict[str, Any], done: set[str] | None = None) -> None:
-    """Call the problem's ``warm()`` hook once per instance, before forking (see `warm_plugin`)."""
-    warm_plugin("problem", problem, params, done)
-
-
 def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | None = None) -> None:
     """Call the ``warm()`` hook of a problem instance or solver variant once, before forking.
 
     ``warm`` compiles or loads what the first evaluation or generation would (a JIT
-    kernel, say), so that forked runs inherit it instead of each paying for it. With
-    `warm_problem`, it is the only plugin code run outside a run's own process (in
-    the parent, or in a Dask worker's fork server); an error there is left for the
-    runs to record. ``kind`` is ``"problem"`` or ``"solver"``; ``params`` are the
+    kernel, say), so that forked runs inherit it instead of each paying for it. It is
+    the only plugin code run outside a run's own process (in the parent, or in a Dask
+    worker's fork server); an error there is left for the runs to record. ``kind`` is ``"problem"`` or ``"solver"``; ``params`` are the
     instance's parameters or the variant's options; ``done`` collects what was warmed.
     """
     from . import get_problem, get_solver
@@ -302,9 +296,14 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
                 exhausted = True
             else:
                 if forked:
-                    warm_problem(spec.problem, spec.params, warmed)
+                    warm_plugin("problem", spec.problem, spec.params, warmed)
                     warm_plugin("solver", spec.solver, spec.options, warmed)
                 running.append(_Child(ctx, task, spec, timeout, memory_mb))
+
+    def reap_received() -> Iterator[tuple[RunSpec, dict[str, Any]]]:
+        while received:
+            child, rec = received.pop(0)
+            yield child.spec, (rec if child.conn.closed else child.finish(rec))
 
     try:
         while True:
@@ -329,13 +328,9 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
             try:
                 start_more()
             except BaseException:  # no fork left, Ctrl-C: the finished runs are stored first
-                while received:
-                    child, rec = received.pop(0)
-                    yield child.spec, (rec if child.conn.closed else child.finish(rec))
+                yield from reap_received()
                 raise
-            while received:
-                child, rec = received.pop(0)
-                yield child.spec, (rec if child.conn.closed else child.finish(rec))
+            yield from reap_received()
     finally:
         for child in running + [c for c, _ in received]:
             child.close()
@@ -729,7 +724,7 @@ def make_executor(kind: str, jobs: int | str, scheduler: str | None = None, time
 if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm its first run's plugins
     try:
         _problem, _params, _solver, _options = json.loads(os.environ.pop(_WARM_ENV))
-        warm_problem(_problem, _params)
+        warm_plugin("problem", _problem, _params)
         warm_plugin("solver", _solver, _options)
     except Exception:  # noqa: BLE001 - a bad value only costs the warm-up
         pass
