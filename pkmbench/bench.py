@@ -196,14 +196,15 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
             for var in plan.variants:  # versions are read once here, not in every child
                 for inst in plan.instances:
                     current_versions(inst.problem_name, var.solver)
-            for inst in plan.instances:  # compile kernels once, before runs are forked
-                try:
-                    inst.problem.warm()
-                except Exception:  # a broken problem fails in its runs, with a record
-                    pass
-            warmed: set[str] = set()
-            for var in plan.variants:
-                warm_plugin("solver", var.solver, var.options, warmed)
+            # kernels compiled and libraries imported once, where the runs will start
+            # from (here before forking; on Dask, in each worker's fork server)
+            warm = getattr(executor, "warm", None)
+            if callable(warm):
+                warm(plan.plugins())
+            else:  # an executor of the user's own: warm here
+                warmed: set[str] = set()
+                for kind, name, params in plan.plugins():
+                    warm_plugin(kind, name, params, warmed)
         if progress is not None:
             progress.start(plan.count, plan.count - info.todo)
         interrupted = False

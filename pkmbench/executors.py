@@ -273,13 +273,33 @@ def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | N
         pass
 
 
+Plugin = tuple[str, str, dict[str, Any]]  # ("problem", name, params) or ("solver", name, options)
+
+
+def spec_plugins(spec: RunSpec) -> list[Plugin]:
+    """The problem instance and solver variant a run uses, as `warm_plugin` arguments."""
+    return [("problem", spec.problem, dict(spec.params)), ("solver", spec.solver, dict(spec.options))]
+
+
+class _WarmsHere:
+    """`warm` of the executors whose runs are forked from (or run in) this process."""
+
+    _warmed: set[str]
+
+    def warm(self, plugins: Iterable[Plugin]) -> None:
+        """Warm each plugin the coming runs use, once, in this process (see `warm_plugin`)."""
+        for kind, name, params in plugins:
+            warm_plugin(kind, name, params, self._warmed)
+
+
 def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, timeout: float | None,
-                  memory_mb: int | None) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
+                  memory_mb: int | None, warmed: set[str] | None = None
+                  ) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
     from threadpoolctl import threadpool_limits
 
     _preimport()
     forked = ctx.get_start_method() == "fork"
-    warmed: set[str] = set()
+    warmed = set() if warmed is None else warmed
     pending = iter(specs)  # consumed lazily: a huge plan is never held in memory
     running: list[_Child] = []
     received: list[tuple[_Child, dict[str, Any] | None]] = []  # finished, not yet reaped and yielded
@@ -296,8 +316,8 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
                 exhausted = True
             else:
                 if forked:
-                    warm_plugin("problem", spec.problem, spec.params, warmed)
-                    warm_plugin("solver", spec.solver, spec.options, warmed)
+                    for kind, name, params in spec_plugins(spec):
+                        warm_plugin(kind, name, params, warmed)
                 running.append(_Child(ctx, task, spec, timeout, memory_mb))
 
     def reap_received() -> Iterator[tuple[RunSpec, dict[str, Any]]]:
@@ -394,7 +414,7 @@ def _sigterm_raises() -> Iterator[None]:
 
 # -- executors -----------------------------------------------------------------
 
-class SerialExecutor:
+class SerialExecutor(_WarmsHere):
     """Runs the specs one after the other in this process (``--jobs 0``).
 
     Not isolated: a plugin that crashes, exits or hangs takes the benchmark with it,
@@ -403,12 +423,15 @@ class SerialExecutor:
 
     name = "in-process"
 
+    def __init__(self) -> None:
+        self._warmed = set()
+
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
         for spec in specs:
             yield spec, task(spec)
 
 
-class ProcessExecutor:
+class ProcessExecutor(_WarmsHere):
     """Runs each spec in a child process of its own, at most ``jobs`` at a time.
 
     Parameters
@@ -428,57 +451,91 @@ class ProcessExecutor:
         self.timeout = timeout
         self.memory_mb = memory_mb
         self.ctx = _local_context()
+        self._warmed = set()
 
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
+        """Yield ``(spec, record)`` as runs finish; a plugin not warmed yet is warmed here first."""
         with _sigterm_raises():
-            yield from _run_children(self.ctx, task, specs, self.jobs, self.timeout, self.memory_mb)
+            yield from _run_children(self.ctx, task, specs, self.jobs, self.timeout, self.memory_mb,
+                                     self._warmed)
 
 
 _WARM_ENV = "PKMBENCH_FORKSERVER_WARM"
 _SAFE_PRELOAD = ["__main__", "pkmbench.runner", "numpy.random", "threadpoolctl"]
 _server_lock = threading.Lock()
 _server_started = False
+_server_warm: frozenset[str] = frozenset()  # the plugins the running fork server warmed
+_warm_broken = False  # a warmed server died: this worker's servers start cold from then on
+_in_flight = 0  # this worker's runs using the fork server now
 
 
-def _worker_context(spec: RunSpec) -> Any:
+def _plugin_key(plugin: Plugin | list[Any]) -> str:
+    return json.dumps(list(plugin), sort_keys=True, default=str)
+
+
+def _worker_context(spec: RunSpec, plugins: Iterable[Plugin] = ()) -> Any:
     """A fork-server context for the runs of a Dask worker (forking its threads is unsafe).
 
-    The server is started once per worker process. It imports what every run needs
-    and warms the first run's instance and solver (`warm_plugin`), so that its children start warm;
-    ``"__main__"`` is preloaded too, or each child would re-import the worker's main
-    module.
+    The server imports what every run needs and warms ``plugins`` (the benchmark's
+    problem instances and solver variants, sent with every task; `warm_plugin`) and
+    the spec's own, so that its children start warm and no run's time includes an
+    import of its solver's library. It starts with the worker's first run, and starts
+    again, warming the new list, when a run arrives whose plugins it has not warmed
+    while no other run of this worker uses it (a long-lived cluster serving a second
+    benchmark). ``"__main__"`` is preloaded too, or each child would re-import the
+    worker's main module.
     """
-    global _server_started
+    global _server_started, _server_warm, _in_flight
     if "forkserver" not in mp.get_all_start_methods():
+        with _server_lock:
+            _in_flight += 1
         return mp.get_context("spawn")
     ctx = mp.get_context("forkserver")
     me = mp.current_process()
     if me.daemon:  # a worker of a cluster with distributed.worker.daemon = True
         me._config["daemon"] = False  # noqa: SLF001 - or it may not start children at all
+    own = spec_plugins(spec)
+    wanted = {_plugin_key(p): list(p) for p in [*plugins, *own]}
     with _server_lock:
-        if not _server_started:
-            from multiprocessing import forkserver
+        from multiprocessing import forkserver
 
-            # the server imports this module, which warms the instance named in the
+        server = forkserver._forkserver  # the process's one fork server (private, stable since 3.8)
+        cold = not {_plugin_key(p) for p in own} <= _server_warm
+        if not _server_started or (cold and not _warm_broken and _in_flight == 0
+                                   and hasattr(server, "_stop")):
+            if _server_started:
+                server._stop()  # no run uses it: end it, to start it warmer
+            # the server imports this module, which warms the plugins named in the
             # environment (see the end of the module); the variable is unset at once
-            ctx.set_forkserver_preload([*_SAFE_PRELOAD, "pkmbench.executors"])
-            os.environ[_WARM_ENV] = json.dumps([spec.problem, spec.params, spec.solver, spec.options])
+            ctx.set_forkserver_preload(list(_SAFE_PRELOAD) if _warm_broken
+                                       else [*_SAFE_PRELOAD, "pkmbench.executors"])
+            os.environ[_WARM_ENV] = json.dumps(list(wanted.values()))
             try:
                 forkserver.ensure_running()
             finally:
                 os.environ.pop(_WARM_ENV, None)
             _server_started = True
+            _server_warm = frozenset() if _warm_broken else frozenset(wanted)
+        _in_flight += 1
     return ctx
 
 
-def _run_on_worker(task: Task, spec: RunSpec, timeout: float | None, memory_mb: int | None) -> dict[str, Any]:
+def _run_on_worker(task: Task, spec: RunSpec, timeout: float | None, memory_mb: int | None,
+                   plugins: Iterable[Plugin] = ()) -> dict[str, Any]:
     """The Dask task: one isolated run on the worker, so the worker thread is never lost to it."""
-    ctx = _worker_context(spec)
+    global _in_flight, _server_warm, _warm_broken
+    ctx = _worker_context(spec, plugins)
     try:
-        return run_isolated(task, spec, timeout, memory_mb, context=ctx)
-    except (OSError, EOFError):  # the fork server died (warming up?): restart it cold, once
-        ctx.set_forkserver_preload(list(_SAFE_PRELOAD))
-        return run_isolated(task, spec, timeout, memory_mb, context=ctx)
+        try:
+            return run_isolated(task, spec, timeout, memory_mb, context=ctx)
+        except (OSError, EOFError):  # the fork server died (warming up?): restart it cold, once
+            with _server_lock:
+                _warm_broken, _server_warm = True, frozenset()
+            ctx.set_forkserver_preload(list(_SAFE_PRELOAD))
+            return run_isolated(task, spec, timeout, memory_mb, context=ctx)
+    finally:
+        with _server_lock:
+            _in_flight -= 1
 
 
 class DaskExecutor:
@@ -515,6 +572,15 @@ class DaskExecutor:
         self.memory_mb = memory_mb
         if scheduler:
             check_scheduler(scheduler)
+        self.plugins: list[Plugin] = []
+
+    def warm(self, plugins: Iterable[Plugin]) -> None:
+        """Have each worker's fork server warm these plugins before its first run (nothing here).
+
+        Without this, a worker warms only the plugins of the runs it receives, and starts
+        its fork server again (when idle) for each new one.
+        """
+        self.plugins = [(kind, name, dict(params)) for kind, name, params in plugins]
 
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
         import dask
@@ -559,8 +625,8 @@ class DaskExecutor:
             spec = next(pending, None)
             if spec is None:
                 return
-            fut = client.submit(self.remote, task, spec, self.timeout, self.memory_mb, pure=False,
-                                key=f"pkmbench-{spec.run_id}")
+            fut = client.submit(self.remote, task, spec, self.timeout, self.memory_mb, self.plugins,
+                                pure=False, key=f"pkmbench-{spec.run_id}")
             futures[fut] = (spec, time.monotonic())
 
         for _ in range(slots):
@@ -721,10 +787,9 @@ def make_executor(kind: str, jobs: int | str, scheduler: str | None = None, time
     raise ConfigError(f"--executor {kind!r} is not accepted; expected local or dask")
 
 
-if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm its first run's plugins
+if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm the plugins named
     try:
-        _problem, _params, _solver, _options = json.loads(os.environ.pop(_WARM_ENV))
-        warm_plugin("problem", _problem, _params)
-        warm_plugin("solver", _solver, _options)
+        for _kind, _name, _params in json.loads(os.environ.pop(_WARM_ENV)):
+            warm_plugin(_kind, _name, _params)
     except Exception:  # noqa: BLE001 - a bad value only costs the warm-up
         pass

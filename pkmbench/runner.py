@@ -145,6 +145,11 @@ class Plan:
             return int(b)
         return inst.default_budget if inst.default_budget is not None else var.default_budget
 
+    def plugins(self) -> list[tuple[str, str, dict[str, Any]]]:
+        """Each instance as ``("problem", name, params)``, each variant as ``("solver", name, options)``."""
+        return ([("problem", i.problem_name, dict(i.params)) for i in self.instances]
+                + [("solver", v.solver, dict(v.options)) for v in self.variants])
+
     def specs(self) -> Iterator[RunSpec]:
         """Every run, instance by instance, solver by solver, run index by run index."""
         for inst in self.instances:

@@ -20,8 +20,9 @@ import pytest
 from conftest import invoke
 from pkmbench.errors import ConfigError
 from pkmbench.executors import (DaskExecutor, ProcessExecutor, SerialExecutor, check_scheduler,
-                                make_executor)
+                                make_executor, spec_plugins)
 from pkmbench.runner import BenchmarkConfig, execute, plan
+from pkmbench.store import ResultsStore
 from pkmbench.suite import Instance
 
 TIMING = {"wall_s", "cpu_s", "objective_s"}
@@ -40,6 +41,9 @@ def _specs(problem, solvers, seeds, budget, options=None):
 
 
 def _collect(executor, specs):
+    """The records of ``specs``, the executor warmed first with their plugins (as `pkmbench run` does)."""
+    plugins = {json.dumps(p, sort_keys=True): p for spec in specs for p in spec_plugins(spec)}
+    executor.warm(list(plugins.values()))
     return [rec for _, rec in executor.run(execute, specs)]
 
 
@@ -60,8 +64,7 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy):
 
     builtins = _builtin_solvers()
     assert len(builtins) >= 11
-    # crc-eai first: a Dask worker's fork server warms the first instance it runs; NGOpt at
-    # half the budget (its metamodel makes it 2 s at 240 evaluations, the others 0.02 to 0.3 s)
+    # NGOpt at half the budget (its metamodel makes it 2 s at 240 evaluations, the others 0.02 to 0.3 s)
     slow = "nevergrad-ngopt"
     specs = (_specs("crc-eai", [s for s in builtins if s != slow], 1, 240) + _specs("crc-eai", [slow], 1, 120)
              + _specs("toy-sphere", ["toy-random"], 3, 60))
@@ -285,8 +288,37 @@ def test_solver_warm_hook_runs_in_the_parent_before_forking_never_in_a_run(toy, 
                           "--out", str(tmp_path / "res"))
     assert code == 0, err
     pids = log.read_text().split()
-    # each variant warmed here, by the runner and again (a no-op for a warm kernel) by the executor
-    assert set(pids) == {str(os.getpid())} and len(pids) == 4
+    assert pids == [str(os.getpid())] * 2  # each variant once, here
+    msgs = [r["message"] for r in ResultsStore(tmp_path / "res").records()]
+    assert msgs == [f"done; warmed in {os.getpid()}"] * 8  # every run forked warm
+
+
+def test_dask_workers_warm_every_plugin_of_the_benchmark_before_its_runs(toy, tmp_path, capsys,
+                                                                         monkeypatch):
+    """Each worker's fork server warms all variants (not only its first run's) and nothing here;
+    a long-lived cluster serving a second benchmark warms that one's too."""
+    from distributed import LocalCluster
+
+    log = tmp_path / "warm.log"
+    monkeypatch.setenv("TOY_WARM_LOG", str(log))  # before the worker starts: it inherits it
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster:
+        def run(batches, out):
+            code, _, err = invoke(capsys, "run", "--problem", "toy-sphere", "--solvers", "toy-random",
+                                  "--seeds", "2", "--option", f"toy-random.batch={batches}", "--budget",
+                                  "40", "--executor", "dask", "--scheduler", cluster.scheduler_address,
+                                  "--no-plots", "--out", str(tmp_path / out))
+            assert code == 0, err
+            return [r["message"] for r in ResultsStore(tmp_path / out).records()]
+
+        first = run("5,10", "a")
+        pids = log.read_text().split()
+        assert len(pids) == 2 and len(set(pids)) == 1 and pids[0] != str(os.getpid())
+        assert first == [f"done; warmed in {pids[0]}"] * 4
+        second = run("20", "b")  # a variant the worker's fork server has not warmed
+        pids = log.read_text().split()
+        assert len(pids) == 3 and pids[2] not in (pids[0], str(os.getpid()))  # a new server
+        assert second == [f"done; warmed in {pids[2]}"] * 2
 
 
 def test_finished_runs_are_yielded_before_a_failure_to_start_the_next(toy):

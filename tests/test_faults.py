@@ -169,7 +169,7 @@ def test_a_thread_unsafe_solver_on_a_two_thread_worker_matches_serial(faulty, cl
         assert rec["message"] == "done" and rec["x"] == serial[rid]["x"] and rec["fun"] == serial[rid]["fun"]
 
 
-def _stuck_on_run_0(task, spec, timeout, memory_mb):
+def _stuck_on_run_0(task, spec, timeout, memory_mb, plugins=()):
     """A worker-side task that blocks its worker thread itself (not its isolated run)."""
     if spec.options["on_run"] == 0:
         time.sleep(3600)

@@ -52,6 +52,9 @@ class Constrained(Problem):
         return (X ** 2).sum(axis=1), v
 
 
+_WARMED_IN: dict[int, int] = {}  # batch option -> pid of the process whose warm() ran
+
+
 class RandomSearch(Solver):
     name: ClassVar[str] = "toy-random"
     description: ClassVar[str] = "uniform random search in batches; infeasible: ignored"
@@ -69,6 +72,7 @@ class RandomSearch(Solver):
     def warm(self):
         log = os.environ.get("TOY_WARM_LOG")  # tests of the solver warm hook: who called it
         if log:
+            _WARMED_IN[self.options["batch"]] = os.getpid()
             with open(log, "a") as fh:
                 fh.write(f"{os.getpid()}\n")
 
@@ -91,6 +95,8 @@ class RandomSearch(Solver):
         if self.options["nit"]:
             return {"nit": {"inf": float("inf"), "nan": float("nan"), "neg": -1}.get(
                 self.options["nit"], self.options["nit"]), "message": "done"}
+        if os.environ.get("TOY_WARM_LOG"):  # which process warmed this variant before the run
+            return {"nit": nit, "message": f"done; warmed in {_WARMED_IN.get(self.options['batch'])}"}
         return {"nit": nit, "message": "done"}
 
 
