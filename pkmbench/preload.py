@@ -24,9 +24,10 @@ from typing import Any
 __all__ = ["Preloaded"]
 
 
-def _child_main(conn: Any, preload: Callable[[], None], parent_pid: int) -> None:
+def _child_main(conn: Any, parents_end: Any, preload: Callable[[], None], parent_pid: int) -> None:
     from .executors import die_with_parent
 
+    parents_end.close()  # or the parent closing its end would never reach recv() as EOF
     die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -84,7 +85,8 @@ class Preloaded:
         ctx = mp.get_context("fork")
         recv, send = ctx.Pipe(duplex=True)
         try:
-            self._proc = ctx.Process(target=_child_main, args=(send, preload, os.getpid()), daemon=True)
+            self._proc = ctx.Process(target=_child_main, args=(send, recv, preload, os.getpid()),
+                                     daemon=True)
             self._proc.start()
         except OSError as e:  # no process left to fork: the call runs here
             self._proc, self.error = None, f"could not fork: {e}"
@@ -113,6 +115,7 @@ class Preloaded:
                 raise
             except Exception as e:  # noqa: BLE001 - e.g. an unpicklable argument: call it here
                 status, value = "error", f"the call could not be sent: {type(e).__name__}: {e}"
+                self._kill()  # no use waiting for its imports to end
             else:
                 status, value = conn.recv()
         except (EOFError, OSError) as e:

@@ -147,9 +147,11 @@ def _identity(x):
 def test_an_unpicklable_argument_and_an_early_close_fall_back_or_end_at_once():
     import time
 
-    pre = Preloaded(lambda: None)
+    pre = Preloaded(lambda: time.sleep(30))  # still importing when the call cannot be sent
     unpicklable = lambda: None  # noqa: E731
-    assert pre.call(_identity, x=unpicklable) is unpicklable  # called here
+    t = time.monotonic()
+    assert pre.call(_identity, x=unpicklable) is unpicklable  # called here, at once
+    assert time.monotonic() - t < 2
     assert pre.error.startswith("the call could not be sent")
     pre = Preloaded(lambda: time.sleep(30))  # a child still importing when the run ends early
     pid = pre._proc.pid
