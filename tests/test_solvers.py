@@ -372,17 +372,17 @@ def test_nevergrad_recast_threads_are_stopped():
 
     from pkmbench_solvers.nevergrad_opt import shutdown
 
-    before = threading.active_count()
+    before = set(threading.enumerate())
     opt = ng.optimizers.registry["Powell"](parametrization=2, budget=100)
     for _ in range(3):
         c = opt.ask()
         opt.tell(c, float(np.sum(c.value ** 2)))
-    assert threading.active_count() > before
+    started = set(threading.enumerate()) - before
+    assert len(started) == 1  # the recast optimizer's thread
     assert shutdown(opt) == 1
-    for t in threading.enumerate():
-        if t is not threading.main_thread():
-            t.join(timeout=5)
-    assert threading.active_count() == before
+    for t in started:  # only the optimizer's: the test process may have long-lived threads of its own
+        t.join(timeout=5)
+    assert set(threading.enumerate()) == before
 
 
 # -- scipy -------------------------------------------------------------------
