@@ -477,7 +477,7 @@ def _worker_context(spec: RunSpec, plugins: Iterable[Plugin] = ()) -> Any:
     """A fork-server context for the runs of a Dask worker (forking its threads is unsafe).
 
     The server imports what every run needs and warms ``plugins`` (the benchmark's
-    problem instances and solver variants, sent with every task; `warm_plugin`) and
+    problem instances and solver variants, scattered to every worker; `warm_plugin`) and
     the spec's own, so that its children start warm and no run's time includes an
     import of its solver's library. It starts with the worker's first run, and starts
     again, warming the new list, when a run arrives whose plugins it has not warmed
@@ -620,12 +620,14 @@ class DaskExecutor:
         pending = iter(specs)
         futures: dict[Any, tuple[RunSpec, float]] = {}
         grace = None if self.timeout is None else 1.5 * self.timeout + self.watchdog_grace
+        # the plugin list goes to each worker once, not with every task (a sweep's can be long)
+        plugins = client.scatter([self.plugins], broadcast=True, hash=False)[0] if self.plugins else ()
 
         def submit() -> None:
             spec = next(pending, None)
             if spec is None:
                 return
-            fut = client.submit(self.remote, task, spec, self.timeout, self.memory_mb, self.plugins,
+            fut = client.submit(self.remote, task, spec, self.timeout, self.memory_mb, plugins,
                                 pure=False, key=f"pkmbench-{spec.run_id}")
             futures[fut] = (spec, time.monotonic())
 
