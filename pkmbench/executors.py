@@ -170,6 +170,24 @@ def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
     os._exit(0)  # skip atexit handlers and joins of anything the plugin left behind
 
 
+# multiprocessing reads the exit status of a forkserver child from a pipe, once: a second
+# reader of the same child gets EOF and sets its exit code to 255. Process.start() polls
+# every child of the process (multiprocessing.process._cleanup), so on a Dask worker with
+# two threads one run's start could read the status of the other thread's run just as that
+# thread did, and a segfault became "exited with code 255". Every start of a run's process
+# and every read of its status hold this lock; waiting for a process to end does not.
+_status_lock = threading.Lock()
+
+
+def _new_status_lock() -> None:
+    global _status_lock
+    _status_lock = threading.Lock()  # a forked child does not inherit the parent's holder
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_status_lock)
+
+
 class _Child:
     """One run in its own process, as seen from the parent."""
 
@@ -181,7 +199,8 @@ class _Child:
         self.conn = recv
         self.proc = ctx.Process(target=_child_main, daemon=False,
                                 args=(send, task, spec, memory_mb, os.getpid() if self.forked else None))
-        self.proc.start()
+        with _status_lock:  # start() polls the other children of this process (see _status_lock)
+            self.proc.start()
         send.close()
         if self.forked:
             try:  # also from this side, so that the group exists before any kill
@@ -205,18 +224,35 @@ class _Child:
             return _failed(self.spec, f"the run's record could not be received: {type(e).__name__}: {e}")
         return None
 
+    def _exitcode(self) -> int | None:
+        """The process's exit code, None while it runs (never blocks; reads under the lock)."""
+        with _status_lock:
+            code = self.proc.exitcode
+            if code is not None:
+                self.proc.join(0)  # reaped: no longer one of multiprocessing's children
+            return code
+
+    def _join(self, timeout: float | None) -> int | None:
+        """Wait up to ``timeout`` seconds (None: until it ends) for the process; its exit code or None."""
+        if timeout is not None:
+            wait([self.proc.sentinel], timeout)  # without the lock: other runs start and end meanwhile
+            return self._exitcode()
+        while (code := self._exitcode()) is None:
+            wait([self.proc.sentinel], 0.05)
+        return code
+
     def finish(self, rec: dict[str, Any] | None) -> dict[str, Any]:
         """Reap the child after `receive`; a child that sent nothing gets a record saying how it ended."""
         if rec is None:
-            self.proc.join(timeout=5.0)
+            code = self._join(5.0)
             if self.forked:
                 self._killpg()  # anything the dead run left behind in its group
-            if self.proc.exitcode is None:
+            if code is None:
                 self.kill()
-            rec = _failed(self.spec, _describe_exit(self.proc.exitcode))
+                code = self._exitcode()
+            rec = _failed(self.spec, _describe_exit(code))
         else:
-            self.proc.join(timeout=5.0)
-            if self.proc.exitcode is None:  # sent its record but does not exit
+            if self._join(5.0) is None:  # sent its record but does not exit
                 self.kill()
         self.conn.close()
         return rec
@@ -229,13 +265,13 @@ class _Child:
 
     def kill(self) -> None:
         """Kill the run's process group (the process alone if it has no group yet) and reap it."""
-        if self.proc.exitcode is None:
+        if self._exitcode() is None:
             self._killpg()
             try:
                 self.proc.kill()
             except OSError:
                 pass
-        self.proc.join()
+        self._join(None)
 
     def close(self) -> None:
         self.kill()
