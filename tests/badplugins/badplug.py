@@ -140,6 +140,10 @@ class UnseededSearch(GoodSearch):
     name: ClassVar[str] = "bad-unseeded"
 
     def _minimize(self, problem, budget, rng):
+        # its one breach: it ignores its Generator. It starts at a corner of the box, which the
+        # random designs then improve on: a random first design would be the best of the run
+        # once in `budget` runs, and check_solver_improves would fail too
+        problem.evaluate(np.asarray(problem.upper, dtype=float)[None, :])
         return super()._minimize(problem, budget, np.random.default_rng())  # ignores its Generator
 
 
