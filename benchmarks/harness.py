@@ -8,6 +8,9 @@ Prints, measured side by side in one session on this machine:
   (best of ``--repeats`` interleaved runs, whole command including start-up and report),
   the speed-up and the parallel efficiency of each setting: the sum of the runs' own wall
   times over (jobs x the command's wall time);
+* the floor no framework can go below: a fresh interpreter that imports numba and calls
+  one cached one-line kernel, and the efficiency ``--jobs 2`` would have with only that
+  as its serial part;
 * the run phase alone (the same plan through the executor in this process, plugins
   warmed): the executor's efficiency without interpreter start-up and report;
 * the per-run start-up cost of isolation: the same trivial runs (a 10-evaluation budget)
@@ -96,6 +99,34 @@ def isolation_overhead(runs: int, repeats: int) -> tuple[float, float]:
     return best["in-process"], best["isolated"]
 
 
+_FLOOR_KERNEL = """
+import numba
+
+
+@numba.njit(cache=True)
+def one(x):
+    return x + 1.0
+"""
+
+
+def numba_floor(repeats: int) -> float:
+    """Wall seconds of a fresh interpreter that imports numba and calls one cached one-line kernel.
+
+    What any command whose runs use a numba kernel pays before its first run, whatever
+    the framework does (best of ``repeats``, after one call that fills the cache).
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        Path(tmp, "floor_kernel.py").write_text(_FLOOR_KERNEL)
+        cmd = [sys.executable, "-c", "import numpy, floor_kernel; floor_kernel.one(1.0)"]
+        subprocess.run(cmd, cwd=tmp, check=True)
+        best = np.inf
+        for _ in range(repeats):
+            t = time.perf_counter()
+            subprocess.run(cmd, cwd=tmp, check=True)
+            best = min(best, time.perf_counter() - t)
+    return best
+
+
 def executor_efficiency(solvers: str, seeds: int, args: str, jobs: int) -> tuple[float, float, float]:
     """The run phase alone, in this process: (wall, sum of the runs' walls, efficiency).
 
@@ -175,6 +206,10 @@ def main() -> None:
     print(f"  serial part of --jobs 1 (start-up, kernel load, report, between runs): {serial:.2f} s; "
           f"with it, --jobs 2 can reach at most {runs2 / (2 * serial + runs2):.1%} efficiency "
           f"(its runs' {runs2:.2f} s over two cores, the serial part on one)")
+    floor = numba_floor(max(3, args.repeats))
+    print(f"  a fresh interpreter importing numba and calling one cached one-line kernel: {floor:.2f} s; "
+          f"with only that as the serial part, --jobs 2 could reach at most "
+          f"{runs2 / (2 * floor + runs2):.1%}")
     print(f"  (best of {args.repeats} interleaved runs each; all: jobs 1 "
           f"{', '.join(f'{w:.1f}' for w in walls['current', 1])} s, jobs 2 "
           f"{', '.join(f'{w:.1f}' for w in walls['current', 2])} s)")
