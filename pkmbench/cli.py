@@ -411,10 +411,13 @@ def script() -> None:
     Tearing down the interpreter (freeing every module of numba, scipy and the plugins)
     takes about 0.25 s after the command's work is done. When the command ran to its
     end with no other thread alive (nothing left to join: the executors have reaped
-    their children and closed their clients), the streams and log handlers are
-    flushed and the process exits at once with the same status. An exception other
-    than `SystemExit` (a bug) takes the normal path, with its traceback.
+    their children and closed their clients), the ``atexit`` handlers run as at a
+    normal exit (logging's flush, matplotlib's or a plugin's clean-up: well under a
+    millisecond), the streams are flushed and the process exits at once with the same
+    status. An exception other than `SystemExit` (a bug) takes the normal path, with
+    its traceback.
     """
+    import atexit
     import threading
 
     try:
@@ -424,9 +427,7 @@ def script() -> None:
         code = e.code
     if threading.active_count() > 1:
         sys.exit(code)
-    import logging
-
-    logging.shutdown()
+    atexit._run_exitfuncs()  # logging.shutdown is one of them
     flushed = True
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -81,12 +81,14 @@ def test_disabled_runs_here_and_close_is_idempotent():
     pre.close()
 
 
-def test_console_script_exit_status_and_output_survive_the_fast_exit(toy, tmp_path):
+def test_console_script_exit_status_and_output_survive_the_fast_exit(toy, tmp_path, monkeypatch):
     out = tmp_path / "res"
     args = ["run", "--problem", "toy-sphere", "--solvers", "toy-random", "--seeds", "3",
             "--budget", "50", "--no-plots", "--out", str(out)]
+    monkeypatch.setenv("TOY_ATEXIT_LOG", str(tmp_path / "atexit.log"))  # a plugin's atexit handler
     ok = cli(*args)
     assert ok.returncode == 0, ok.stderr
+    assert len((tmp_path / "atexit.log").read_text().split()) == 1  # ran once, in the command's process
     assert "3 runs (0 failed)" in ok.stdout and "toy-random" in ok.stdout  # the report's text too
     assert (out / "summary.md").exists() and len((out / "runs.jsonl").read_text().splitlines()) == 3
     bad = cli(*args[:-2], "--out", str(tmp_path / "res2"), "--option", "toy-random.fail_on_seed=1")

@@ -14,6 +14,16 @@ from pkmbench.constraints import uniform
 
 CENTER = np.array([1.0, -2.0, 0.5, 3.0])
 
+if os.environ.get("TOY_ATEXIT_LOG"):  # tests of the console script's fast exit: atexit handlers run
+    import atexit
+
+    def _exited(path=os.environ["TOY_ATEXIT_LOG"], pid=os.getpid()):
+        if os.getpid() == pid:  # the importing process only, never a forked copy
+            with open(path, "a") as fh:
+                fh.write(f"{pid}\n")
+
+    atexit.register(_exited)
+
 
 class Sphere(Problem):
     name: ClassVar[str] = "toy-sphere"
