@@ -31,10 +31,12 @@ import os
 import signal
 import socket
 import sys
+import tempfile
 import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import CancelledError
 from contextlib import contextmanager
 from multiprocessing.connection import wait
 from typing import Any
@@ -320,7 +322,12 @@ def spec_plugins(spec: RunSpec) -> list[Plugin]:
 class _WarmsHere:
     """`warm` of the executors whose runs are forked from (or run in) this process."""
 
-    _warmed: set[str]
+    @property
+    def _warmed(self) -> set[str]:
+        """What this executor has warmed (created at first use: subclasses need not call __init__)."""
+        if "_warmed_set" not in self.__dict__:
+            self._warmed_set: set[str] = set()
+        return self._warmed_set
 
     def warm(self, plugins: Iterable[Plugin]) -> None:
         """Warm each plugin the coming runs use, once, in this process (see `warm_plugin`)."""
@@ -459,9 +466,6 @@ class SerialExecutor(_WarmsHere):
 
     name = "in-process"
 
-    def __init__(self) -> None:
-        self._warmed = set()
-
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
         for spec in specs:
             yield spec, task(spec)
@@ -487,7 +491,6 @@ class ProcessExecutor(_WarmsHere):
         self.timeout = timeout
         self.memory_mb = memory_mb
         self.ctx = _local_context()
-        self._warmed = set()
 
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
         """Yield ``(spec, record)`` as runs finish; a plugin not warmed yet is warmed here first."""
@@ -496,32 +499,69 @@ class ProcessExecutor(_WarmsHere):
                                      self._warmed)
 
 
-_WARM_ENV = "PKMBENCH_FORKSERVER_WARM"
+_WARM_ENV = "PKMBENCH_FORKSERVER_WARM"  # the path of a JSON file of plugins for a new fork server
 _SAFE_PRELOAD = ["__main__", "pkmbench.runner", "numpy.random", "threadpoolctl"]
 _server_lock = threading.Lock()
 _server_started = False
-_server_warm: frozenset[str] = frozenset()  # the plugins the running fork server warmed
+_server_warm: dict[str, list[Any]] = {}  # "kind:name" -> the plugin the running fork server warmed
 _warm_broken = False  # a warmed server died: this worker's servers start cold from then on
 _in_flight = 0  # this worker's runs using the fork server now
 
 
-def _plugin_key(plugin: Plugin | list[Any]) -> str:
-    return json.dumps(list(plugin), sort_keys=True, default=str)
+def by_name(plugins: Iterable[Plugin | list[Any]]) -> dict[str, list[Any]]:
+    """One entry per plugin name (``"kind:name"``), with the first parameters it comes with.
+
+    A worker warms each problem and solver once, whatever its parameters: the one-time
+    costs `warm` exists for (a library's import, a kernel's compilation) belong to the
+    plugin, and a sweep over a thousand instances stays one entry.
+    """
+    out: dict[str, list[Any]] = {}
+    for kind, name, params in plugins:
+        out.setdefault(f"{kind}:{name}", [kind, name, dict(params)])
+    return out
+
+
+def _start_server(ctx: Any, server: Any, plugins: dict[str, list[Any]], restart: bool) -> None:
+    """Start this process's fork server (ending ours first if ``restart``), warming ``plugins``."""
+    from multiprocessing import forkserver
+
+    if restart and server._forkserver_pid is not None:
+        try:  # killed, not asked: its children (and what they left) hold its "alive" pipe,
+            os.kill(server._forkserver_pid, signal.SIGKILL)  # and _stop() would wait for them
+        except OSError:
+            pass
+        server._stop()
+    if _warm_broken:
+        ctx.set_forkserver_preload(list(_SAFE_PRELOAD))
+        forkserver.ensure_running()
+        return
+    # the server imports this module, which warms the plugins of the file named in the
+    # environment and deletes it (see the end of the module); the variable is unset at once
+    fd, path = tempfile.mkstemp(prefix="pkmbench-warm-", suffix=".json")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(list(plugins.values()), fh)
+    ctx.set_forkserver_preload([*_SAFE_PRELOAD, "pkmbench.executors"])
+    os.environ[_WARM_ENV] = path
+    try:
+        forkserver.ensure_running()
+    finally:
+        os.environ.pop(_WARM_ENV, None)
 
 
 def _worker_context(spec: RunSpec, plugins: Iterable[Plugin] = ()) -> Any:
     """A fork-server context for the runs of a Dask worker (forking its threads is unsafe).
 
     The server imports what every run needs and warms ``plugins`` (the benchmark's
-    problem instances and solver variants, scattered to every worker; `warm_plugin`) and
-    the spec's own, so that its children start warm and no run's time includes an
-    import of its solver's library. It starts with the worker's first run, and starts
-    again, warming the new list, when a run arrives whose plugins it has not warmed
-    while no other run of this worker uses it (a long-lived cluster serving a second
-    benchmark). ``"__main__"`` is preloaded too, or each child would re-import the
-    worker's main module.
+    problems and solvers, sent with every task; `warm_plugin`) and the spec's own, so
+    that its children start warm and no run's time includes an import of its solver's
+    library. It starts with the worker's first run. When a run arrives whose problem or
+    solver it has not warmed (a long-lived cluster serving another benchmark, or an
+    executor used without `DaskExecutor.warm`) while no other run of this worker uses
+    it, it starts again, warming everything it had warmed and the new plugins: each
+    plugin name makes it start again at most once. ``"__main__"`` is preloaded too, or
+    each child would re-import the worker's main module.
     """
-    global _server_started, _server_warm, _in_flight
+    global _server_started, _server_warm, _in_flight, _warm_broken
     if "forkserver" not in mp.get_all_start_methods():
         with _server_lock:
             _in_flight += 1
@@ -530,28 +570,21 @@ def _worker_context(spec: RunSpec, plugins: Iterable[Plugin] = ()) -> Any:
     me = mp.current_process()
     if me.daemon:  # a worker of a cluster with distributed.worker.daemon = True
         me._config["daemon"] = False  # noqa: SLF001 - or it may not start children at all
-    own = spec_plugins(spec)
-    wanted = {_plugin_key(p): list(p) for p in [*plugins, *own]}
+    own = by_name(spec_plugins(spec))
     with _server_lock:
         from multiprocessing import forkserver
 
         server = forkserver._forkserver  # the process's one fork server (private, stable since 3.8)
-        cold = not {_plugin_key(p) for p in own} <= _server_warm
-        if not _server_started or (cold and not _warm_broken and _in_flight == 0
-                                   and hasattr(server, "_stop")):
-            if _server_started:
-                server._stop()  # no run uses it: end it, to start it warmer
-            # the server imports this module, which warms the plugins named in the
-            # environment (see the end of the module); the variable is unset at once
-            ctx.set_forkserver_preload(list(_SAFE_PRELOAD) if _warm_broken
-                                       else [*_SAFE_PRELOAD, "pkmbench.executors"])
-            os.environ[_WARM_ENV] = json.dumps(list(wanted.values()))
-            try:
-                forkserver.ensure_running()
-            finally:
-                os.environ.pop(_WARM_ENV, None)
+        missing = not own.keys() <= _server_warm.keys()
+        restart = (_server_started and missing and not _warm_broken and _in_flight == 0
+                   and hasattr(server, "_stop"))
+        if not _server_started or restart:
+            if not _server_started and getattr(server, "_forkserver_pid", None) is not None:
+                _warm_broken = True  # another library's server runs here: use it, never end it
+            wanted = {**by_name(plugins), **_server_warm, **own}
+            _start_server(ctx, server, wanted, restart)
             _server_started = True
-            _server_warm = frozenset() if _warm_broken else frozenset(wanted)
+            _server_warm = {} if _warm_broken else wanted
         _in_flight += 1
     return ctx
 
@@ -566,7 +599,7 @@ def _run_on_worker(task: Task, spec: RunSpec, timeout: float | None, memory_mb: 
             return run_isolated(task, spec, timeout, memory_mb, context=ctx)
         except (OSError, EOFError):  # the fork server died (warming up?): restart it cold, once
             with _server_lock:
-                _warm_broken, _server_warm = True, frozenset()
+                _warm_broken, _server_warm = True, {}
             ctx.set_forkserver_preload(list(_SAFE_PRELOAD))
             return run_isolated(task, spec, timeout, memory_mb, context=ctx)
     finally:
@@ -613,10 +646,11 @@ class DaskExecutor:
     def warm(self, plugins: Iterable[Plugin]) -> None:
         """Have each worker's fork server warm these plugins before its first run (nothing here).
 
-        Without this, a worker warms only the plugins of the runs it receives, and starts
-        its fork server again (when idle) for each new one.
+        Each problem and solver is warmed once per worker, with the first parameters it
+        comes with (`by_name`). Without this, a worker warms the plugins of the runs it
+        receives, starting its fork server again (when idle) for each new one.
         """
-        self.plugins = [(kind, name, dict(params)) for kind, name, params in plugins]
+        self.plugins = list(by_name(plugins).values())
 
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
         import dask
@@ -656,15 +690,16 @@ class DaskExecutor:
         pending = iter(specs)
         futures: dict[Any, tuple[RunSpec, float]] = {}
         grace = None if self.timeout is None else 1.5 * self.timeout + self.watchdog_grace
-        # the plugin list goes to each worker once, not with every task (a sweep's can be long)
-        plugins = client.scatter([self.plugins], broadcast=True, hash=False)[0] if self.plugins else ()
+        # sent with every task (one entry per plugin name: short), not scattered: a task
+        # must not depend on data that a restarted or lost worker takes with it
+        warm = {"plugins": self.plugins} if self.plugins else {}
 
         def submit() -> None:
             spec = next(pending, None)
             if spec is None:
                 return
-            fut = client.submit(self.remote, task, spec, self.timeout, self.memory_mb, plugins,
-                                pure=False, key=f"pkmbench-{spec.run_id}")
+            fut = client.submit(self.remote, task, spec, self.timeout, self.memory_mb, pure=False,
+                                key=f"pkmbench-{spec.run_id}", **warm)
             futures[fut] = (spec, time.monotonic())
 
         for _ in range(slots):
@@ -677,6 +712,8 @@ class DaskExecutor:
                     done, _ = dask_wait(list(futures), timeout=left, return_when="FIRST_COMPLETED")
                 except (TimeoutError, asyncio.TimeoutError):
                     done = set()
+                except CancelledError:  # cancelled on the cluster: each gets its failed record
+                    done = {fut for fut in futures if fut.done()}
                 for fut in done:
                     spec, _ = futures.pop(fut)
                     try:
@@ -825,9 +862,13 @@ def make_executor(kind: str, jobs: int | str, scheduler: str | None = None, time
     raise ConfigError(f"--executor {kind!r} is not accepted; expected local or dask")
 
 
-if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm the plugins named
+if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm the plugins listed
     try:
-        for _kind, _name, _params in json.loads(os.environ.pop(_WARM_ENV)):
+        _path = os.environ.pop(_WARM_ENV)
+        with open(_path) as _fh:
+            _plugins = json.load(_fh)
+        os.unlink(_path)
+        for _kind, _name, _params in _plugins:
             warm_plugin(_kind, _name, _params)
-    except Exception:  # noqa: BLE001 - a bad value only costs the warm-up
+    except Exception:  # noqa: BLE001 - a bad file only costs the warm-up
         pass

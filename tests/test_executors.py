@@ -295,30 +295,32 @@ def test_solver_warm_hook_runs_in_the_parent_before_forking_never_in_a_run(toy, 
 
 def test_dask_workers_warm_every_plugin_of_the_benchmark_before_its_runs(toy, tmp_path, capsys,
                                                                          monkeypatch):
-    """Each worker's fork server warms all variants (not only its first run's) and nothing here;
-    a long-lived cluster serving a second benchmark warms that one's too."""
+    """Each worker's fork server warms the benchmark's plugins (not only its first run's), once per
+    plugin name, and nothing is warmed here; a long-lived cluster serving a benchmark with a plugin
+    its server has not warmed starts the server again, warming it."""
     from distributed import LocalCluster
 
     log = tmp_path / "warm.log"
     monkeypatch.setenv("TOY_WARM_LOG", str(log))  # before the worker starts: it inherits it
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
                       silence_logs=logging.ERROR) as cluster:
-        def run(batches, out):
-            code, _, err = invoke(capsys, "run", "--problem", "toy-sphere", "--solvers", "toy-random",
+        def run(problem, batches, out):
+            code, _, err = invoke(capsys, "run", "--problem", problem, "--solvers", "toy-random",
                                   "--seeds", "2", "--option", f"toy-random.batch={batches}", "--budget",
                                   "40", "--executor", "dask", "--scheduler", cluster.scheduler_address,
                                   "--no-plots", "--out", str(tmp_path / out))
             assert code == 0, err
             return [r["message"] for r in ResultsStore(tmp_path / out).records()]
 
-        first = run("5,10", "a")
+        first = run("toy-sphere", "5,10", "a")
         pids = log.read_text().split()
-        assert len(pids) == 2 and len(set(pids)) == 1 and pids[0] != str(os.getpid())
+        assert len(pids) == 1 and pids[0] != str(os.getpid())  # in the worker's server, once
         assert first == [f"done; warmed in {pids[0]}"] * 4
-        second = run("20", "b")  # a variant the worker's fork server has not warmed
+        assert run("toy-sphere", "20", "b") == [f"done; warmed in {pids[0]}"] * 2  # still warm
+        third = run("toy-constrained", "5", "c")  # a problem the server has not warmed
         pids = log.read_text().split()
-        assert len(pids) == 3 and pids[2] not in (pids[0], str(os.getpid()))  # a new server
-        assert second == [f"done; warmed in {pids[2]}"] * 2
+        assert len(pids) == 2 and pids[1] not in (pids[0], str(os.getpid()))  # a new server
+        assert third == [f"done; warmed in {pids[1]}"] * 2
 
 
 def test_finished_runs_are_yielded_before_a_failure_to_start_the_next(toy):

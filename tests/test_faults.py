@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from pkmbench.executors import DaskExecutor, ProcessExecutor, SerialExecutor, run_isolated
+from pkmbench.executors import DaskExecutor, ProcessExecutor, SerialExecutor, run_isolated, spec_plugins
 from pkmbench.runner import BenchmarkConfig, execute, plan
 from pkmbench.store import ResultsStore
 from pkmbench.suite import Instance
@@ -184,8 +184,9 @@ class _StuckDask(DaskExecutor):
 def test_a_stuck_worker_is_restarted_and_the_cluster_goes_on(faulty, cluster):
     # runs last in this module: it restarts the module's worker
     specs = [_specs("fault-sphere", "fault-solver", {"on_run": k}, seeds=1)[0] for k in (0, 5, 6)]
-    recs = {s.options["on_run"]: r for s, r in _StuckDask(1, scheduler=cluster.scheduler_address,
-                                                          timeout=1.0).run(execute, specs)}
+    stuck = _StuckDask(1, scheduler=cluster.scheduler_address, timeout=1.0)
+    stuck.warm([p for spec in specs for p in spec_plugins(spec)])  # as pkmbench run does
+    recs = {s.options["on_run"]: r for s, r in stuck.run(execute, specs)}
     assert recs[0]["status"] == "failed" and recs[0]["stop_reason"] == "timeout"
     assert recs[0]["message"] == "run exceeded the timeout of 1 s"
     assert recs[5]["status"] == recs[6]["status"] == "ok"

@@ -382,7 +382,7 @@ def test_nevergrad_recast_threads_are_stopped():
     assert shutdown(opt) == 1
     for t in started:  # only the optimizer's: the test process may have long-lived threads of its own
         t.join(timeout=5)
-    assert set(threading.enumerate()) == before
+    assert not any(t.is_alive() for t in started)
 
 
 # -- scipy -------------------------------------------------------------------

@@ -17,12 +17,12 @@ CENTER = np.array([1.0, -2.0, 0.5, 3.0])
 if os.environ.get("TOY_ATEXIT_LOG"):  # tests of the console script's fast exit: atexit handlers run
     import atexit
 
-    def _exited(path=os.environ["TOY_ATEXIT_LOG"], pid=os.getpid()):
+    def _exited(path: str, pid: int) -> None:
         if os.getpid() == pid:  # the importing process only, never a forked copy
             with open(path, "a") as fh:
                 fh.write(f"{pid}\n")
 
-    atexit.register(_exited)
+    atexit.register(_exited, os.environ["TOY_ATEXIT_LOG"], os.getpid())
 
 
 class Sphere(Problem):
@@ -62,7 +62,7 @@ class Constrained(Problem):
         return (X ** 2).sum(axis=1), v
 
 
-_WARMED_IN: dict[int, int] = {}  # batch option -> pid of the process whose warm() ran
+_WARMED_IN: list[int] = []  # the pid of the process whose warm() ran, if one did
 
 
 class RandomSearch(Solver):
@@ -82,7 +82,7 @@ class RandomSearch(Solver):
     def warm(self):
         log = os.environ.get("TOY_WARM_LOG")  # tests of the solver warm hook: who called it
         if log:
-            _WARMED_IN[self.options["batch"]] = os.getpid()
+            _WARMED_IN[:] = [os.getpid()]
             with open(log, "a") as fh:
                 fh.write(f"{os.getpid()}\n")
 
@@ -106,7 +106,7 @@ class RandomSearch(Solver):
             return {"nit": {"inf": float("inf"), "nan": float("nan"), "neg": -1}.get(
                 self.options["nit"], self.options["nit"]), "message": "done"}
         if os.environ.get("TOY_WARM_LOG"):  # which process warmed this variant before the run
-            return {"nit": nit, "message": f"done; warmed in {_WARMED_IN.get(self.options['batch'])}"}
+            return {"nit": nit, "message": f"done; warmed in {_WARMED_IN[0] if _WARMED_IN else None}"}
         return {"nit": nit, "message": "done"}
 
 
