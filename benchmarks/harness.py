@@ -206,10 +206,15 @@ def main() -> None:
     print(f"  serial part of --jobs 1 (start-up, kernel load, report, between runs): {serial:.2f} s; "
           f"with it, --jobs 2 can reach at most {runs2 / (2 * serial + runs2):.1%} efficiency "
           f"(its runs' {runs2:.2f} s over two cores, the serial part on one)")
-    floor = numba_floor(max(3, args.repeats))
-    print(f"  a fresh interpreter importing numba and calling one cached one-line kernel: {floor:.2f} s; "
-          f"with only that as the serial part, --jobs 2 could reach at most "
-          f"{runs2 / (2 * floor + runs2):.1%}")
+    import importlib.util
+
+    from pkmbench.compiled import numba_disabled
+
+    if importlib.util.find_spec("numba") is not None and not numba_disabled():  # kernels in use
+        floor = numba_floor(max(3, args.repeats))
+        print(f"  a fresh interpreter importing numba and calling one cached one-line kernel: {floor:.2f} s;"
+              f" with only that as the serial part, --jobs 2 could reach at most "
+              f"{runs2 / (2 * floor + runs2):.1%}")
     print(f"  (best of {args.repeats} interleaved runs each; all: jobs 1 "
           f"{', '.join(f'{w:.1f}' for w in walls['current', 1])} s, jobs 2 "
           f"{', '.join(f'{w:.1f}' for w in walls['current', 2])} s)")
