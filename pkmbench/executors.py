@@ -504,6 +504,7 @@ _SAFE_PRELOAD = ["__main__", "pkmbench.runner", "numpy.random", "threadpoolctl"]
 _server_lock = threading.Lock()
 _server_started = False
 _server_warm: dict[str, list[Any]] = {}  # "kind:name" -> the plugin the running fork server warmed
+_server_pid: int | None = None  # the server _server_warm belongs to
 _warm_broken = False  # a warmed server died: this worker's servers start cold from then on
 _in_flight = 0  # this worker's runs using the fork server now
 
@@ -537,6 +538,9 @@ def _start_server(ctx: Any, server: Any, plugins: dict[str, list[Any]], restart:
         return
     # the server imports this module, which warms the plugins of the file named in the
     # environment and deletes it (see the end of the module); the variable is unset at once
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()  # started first: it must not inherit the variable
     fd, path = tempfile.mkstemp(prefix="pkmbench-warm-", suffix=".json")
     with os.fdopen(fd, "w") as fh:
         json.dump(list(plugins.values()), fh)
@@ -544,6 +548,9 @@ def _start_server(ctx: Any, server: Any, plugins: dict[str, list[Any]], restart:
     os.environ[_WARM_ENV] = path
     try:
         forkserver.ensure_running()
+    except BaseException:
+        os.unlink(path)
+        raise
     finally:
         os.environ.pop(_WARM_ENV, None)
 
@@ -561,7 +568,7 @@ def _worker_context(spec: RunSpec, plugins: Iterable[Plugin] = ()) -> Any:
     plugin name makes it start again at most once. ``"__main__"`` is preloaded too, or
     each child would re-import the worker's main module.
     """
-    global _server_started, _server_warm, _in_flight, _warm_broken
+    global _server_started, _server_warm, _server_pid, _in_flight, _warm_broken
     if "forkserver" not in mp.get_all_start_methods():
         with _server_lock:
             _in_flight += 1
@@ -575,6 +582,8 @@ def _worker_context(spec: RunSpec, plugins: Iterable[Plugin] = ()) -> Any:
         from multiprocessing import forkserver
 
         server = forkserver._forkserver  # the process's one fork server (private, stable since 3.8)
+        if getattr(server, "_forkserver_pid", None) != _server_pid:  # it died; restarted cold
+            _server_warm = {}
         missing = not own.keys() <= _server_warm.keys()
         restart = (_server_started and missing and not _warm_broken and _in_flight == 0
                    and hasattr(server, "_stop"))
@@ -583,7 +592,7 @@ def _worker_context(spec: RunSpec, plugins: Iterable[Plugin] = ()) -> Any:
                 _warm_broken = True  # another library's server runs here: use it, never end it
             wanted = {**by_name(plugins), **_server_warm, **own}
             _start_server(ctx, server, wanted, restart)
-            _server_started = True
+            _server_started, _server_pid = True, getattr(server, "_forkserver_pid", None)
             _server_warm = {} if _warm_broken else wanted
         _in_flight += 1
     return ctx

@@ -321,6 +321,11 @@ def test_dask_workers_warm_every_plugin_of_the_benchmark_before_its_runs(toy, tm
         pids = log.read_text().split()
         assert len(pids) == 2 and pids[1] not in (pids[0], str(os.getpid()))  # a new server
         assert third == [f"done; warmed in {pids[1]}"] * 2
+        os.kill(int(pids[1]), signal.SIGKILL)  # the server dies: multiprocessing restarts it, cold
+        fourth = run("toy-constrained", "5", "d")
+        pids = log.read_text().split()
+        assert len(pids) == 3 and pids[2] not in pids[:2]  # noticed, and warmed again for the next run
+        assert fourth == ["done; warmed in None", f"done; warmed in {pids[2]}"]
 
 
 def test_finished_runs_are_yielded_before_a_failure_to_start_the_next(toy):
