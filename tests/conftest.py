@@ -12,6 +12,44 @@ import pkmbench
 
 PLUGINS = Path(__file__).parent / "plugins"
 
+# the built-in numba kernels, in two groups of about equal compile time (6 s each here)
+_KERNEL_GROUPS = {
+    "pkmbench_problems.crc_eai.kernel": "import pkmbench; pkmbench.get_problem('crc-eai').warm()",
+    "pkmbench_problems.delta_cyl.kernel pkmbench_problems.orthoglide_cube.kernel pkmbench_solvers.kernels":
+        "import pkmbench, pkmbench_solvers.kernels as k; pkmbench.get_problem('delta-cyl').warm(); "
+        "pkmbench.get_problem('orthoglide-cube').warm(); k.warm()",
+}
+
+
+def _cached(module: str) -> bool:
+    """Whether numba's on-disk cache has index files for ``module`` (stale ones are numba's to redo)."""
+    import importlib.util
+
+    origin = Path(importlib.util.find_spec(module).origin)
+    return any((origin.parent / "__pycache__").glob(f"{origin.stem}.*.nbi"))
+
+
+def pytest_configure(config):
+    """Compile the built-in kernels once, two processes at a time, before xdist starts its workers.
+
+    On a fresh clone numba's cache is empty, and each worker (and each command-line run a test
+    starts before the cache is written) would compile every kernel itself: 14 s of the suite
+    on the 2-core machine, against about 7 s here. Nothing happens when the caches exist.
+    """
+    from pkmbench.compiled import numba_disabled
+
+    if hasattr(config, "workerinput") or numba_disabled():  # a worker: the controller did it
+        return
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return
+    todo = [code for modules, code in _KERNEL_GROUPS.items() if not all(map(_cached, modules.split()))]
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL) for code in todo]
+    for proc in procs:  # a failure here shows in the kernels' own tests
+        proc.wait()
+
 
 def _reset() -> None:
     pkmbench.problems.reset()
