@@ -505,7 +505,7 @@ _server_lock = threading.Lock()
 _server_started = False
 _server_warm: dict[str, list[Any]] = {}  # "kind:name" -> the plugin the running fork server warmed
 _server_pid: int | None = None  # the server _server_warm belongs to
-_warm_broken = False  # a warmed server died: this worker's servers start cold from then on
+_warm_broken = False  # a warmed server died, or another library's server runs here: no warming
 _in_flight = 0  # this worker's runs using the fork server now
 
 
