@@ -177,7 +177,7 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
     Returns a dict with ``reused``, ``ran``, ``failed`` (planned runs whose stored record
     failed), ``ids`` (the planned run ids) and ``interrupted``.
     """
-    from .executors import warm_plugin
+    from .executors import warm_plugins
     from .store import ResultsStore
 
     store = ResultsStore(out)
@@ -202,9 +202,7 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
             if callable(warm):
                 warm(plan.plugins())
             else:  # an executor of the user's own: warm here
-                warmed: set[str] = set()
-                for kind, name, params in plan.plugins():
-                    warm_plugin(kind, name, params, warmed)
+                warm_plugins(plan.plugins(), set())
         if progress is not None:
             progress.start(plan.count, plan.count - info.todo)
         interrupted = False

@@ -292,8 +292,9 @@ def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | N
     ``warm`` compiles or loads what the first evaluation or generation would (a JIT
     kernel, say), so that forked runs inherit it instead of each paying for it. It is
     the only plugin code run outside a run's own process (in the parent, or in a Dask
-    worker's fork server); an error there is left for the runs to record. ``kind`` is ``"problem"`` or ``"solver"``; ``params`` are the
-    instance's parameters or the variant's options; ``done`` collects what was warmed.
+    worker's fork server); an error there is left for the runs to record. ``kind`` is
+    ``"problem"`` or ``"solver"``; ``params`` are the instance's parameters or the
+    variant's options; ``done`` collects what was warmed.
     """
     from . import get_problem, get_solver
 
@@ -314,6 +315,12 @@ def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | N
 Plugin = tuple[str, str, dict[str, Any]]  # ("problem", name, params) or ("solver", name, options)
 
 
+def warm_plugins(plugins: Iterable[Plugin | list[Any]], done: set[str] | None = None) -> None:
+    """`warm_plugin` for each ``(kind, name, params)``; ``done`` as there."""
+    for kind, name, params in plugins:
+        warm_plugin(kind, name, params, done)
+
+
 def spec_plugins(spec: RunSpec) -> list[Plugin]:
     """The problem instance and solver variant a run uses, as `warm_plugin` arguments."""
     return [("problem", spec.problem, dict(spec.params)), ("solver", spec.solver, dict(spec.options))]
@@ -331,8 +338,7 @@ class _WarmsHere:
 
     def warm(self, plugins: Iterable[Plugin]) -> None:
         """Warm each plugin the coming runs use, once, in this process (see `warm_plugin`)."""
-        for kind, name, params in plugins:
-            warm_plugin(kind, name, params, self._warmed)
+        warm_plugins(plugins, self._warmed)
 
 
 def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, timeout: float | None,
@@ -359,8 +365,7 @@ def _run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, tim
                 exhausted = True
             else:
                 if forked:
-                    for kind, name, params in spec_plugins(spec):
-                        warm_plugin(kind, name, params, warmed)
+                    warm_plugins(spec_plugins(spec), warmed)
                 running.append(_Child(ctx, task, spec, timeout, memory_mb))
 
     def reap_received() -> Iterator[tuple[RunSpec, dict[str, Any]]]:
@@ -877,7 +882,6 @@ if os.environ.get(_WARM_ENV):  # imported by a Dask worker's fork server: warm t
         with open(_path) as _fh:
             _plugins = json.load(_fh)
         os.unlink(_path)
-        for _kind, _name, _params in _plugins:
-            warm_plugin(_kind, _name, _params)
+        warm_plugins(_plugins)
     except Exception:  # noqa: BLE001 - a bad file only costs the warm-up
         pass

@@ -457,15 +457,13 @@ def preload(plots: bool = True, problems: Sequence[tuple[str, Mapping[str, Any]]
     import scipy.stats  # noqa: F401 - mannwhitney_p, rank_solvers
 
     from . import analysis, html, latexdoc, store  # noqa: F401
-    from .executors import warm_plugin
+    from .executors import warm_plugins
 
     if plots:
         from . import plots as plots_module, suiteplots  # noqa: F401
 
         plots_module._pyplot()
-    done: set[str] = set()
-    for name, params in problems:
-        warm_plugin("problem", name, dict(params), done)
+    warm_plugins((("problem", name, dict(params)) for name, params in problems), set())
 
 
 def write_report(path: str | Path, target: float | None = None, html: bool = False,
