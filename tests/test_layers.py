@@ -124,3 +124,25 @@ def test_import_linter_passes_and_a_planted_upward_import_fails_it(planted, tmp_
     broken = _lint(planted, names)
     assert broken.returncode != 0
     assert "pkmbench.data is not allowed to import pkmbench.report" in broken.stdout
+
+
+def test_the_counted_problem_offers_everything_the_solver_surface_promises():
+    """The plugin layer describes what a solver receives as a protocol (`CountedView`), so that it
+    need not import the runner; the runner's counted problem must implement all of it.
+
+    catches: a property renamed or dropped in `CountedProblem` while the author's surface (and
+    docs/plugins.md, generated from it) still promises it.
+    """
+    import typing
+
+    from pkmbench.plugin import CountedView
+    from pkmbench.run.counting import CountedProblem
+    from pkmbench.testing.toys import SphereToy
+
+    members = [m for m in typing.get_protocol_members(CountedView)] if hasattr(typing, "get_protocol_members") \
+        else [m for m in vars(CountedView) if not m.startswith("_")]
+    assert {"evaluate", "nfev", "remaining", "lower", "budget"} <= set(members)
+    counted = CountedProblem(SphereToy(), budget=5)
+    missing = [m for m in members if not hasattr(counted, m)]
+    assert missing == []
+    assert isinstance(counted, CountedView)

@@ -11,13 +11,13 @@ from .globalrng import isolated_global_rng
 from .params import Param
 from .problem import (BestKnown, Evaluation, Objective, ParetoReference, Problem, PublishedDesign, Reference, Variable,
                       box_violation)
-from .solver import OptimizeResult, Solver
+from .solver import CountedView, OptimizeResult, Solver
 from .study import Study
 from .suite import Instance, Suite
 
 __all__ = [
     "Problem", "Variable", "Objective", "ParetoReference", "Evaluation", "BestKnown", "PublishedDesign", "Reference", "box_violation",
-    "Solver", "OptimizeResult", "Param", "Suite", "Instance", "Study",
+    "Solver", "OptimizeResult", "CountedView", "Param", "Suite", "Instance", "Study",
     "load_kernel", "numba_disabled", "isolated_global_rng",
     "PENALTY", "penalty", "lex_order", "lex_better", "feasible_start", "uniform", "initial_simplex",
 ]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -11,9 +11,51 @@ from . import params as _params
 from .params import Param
 
 if TYPE_CHECKING:
-    from ..run.counting import CountedProblem
+    from .problem import Evaluation, Variable
 
-__all__ = ["OptimizeResult", "Solver"]
+__all__ = ["CountedView", "OptimizeResult", "Solver"]
+
+
+@runtime_checkable
+class CountedView(Protocol):
+    """What a solver's hook receives: the runner's counted problem, read-only.
+
+    The runner's `pkmbench.run.counting.CountedProblem` implements it; this protocol is the
+    author's side of that contract, so the plugin surface does not depend on the runner.
+    """
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def lower(self) -> np.ndarray: ...
+    @property
+    def upper(self) -> np.ndarray: ...
+    @property
+    def variables(self) -> tuple[Variable, ...]: ...
+    @property
+    def n_obj(self) -> int: ...
+    @property
+    def constraint_names(self) -> tuple[str, ...]: ...
+    @property
+    def has_constraints(self) -> bool: ...
+    @property
+    def has_pointwise(self) -> bool: ...
+    @property
+    def budget(self) -> int | None: ...
+    @property
+    def nfev(self) -> int: ...
+    @property
+    def remaining(self) -> float: ...
+    @property
+    def fun(self) -> float: ...
+    @property
+    def x(self) -> np.ndarray | None: ...
+    @property
+    def trace(self) -> list[list[float]]: ...
+
+    def evaluate(self, X: Any, *, constraints: bool = False, pointwise: bool = False) -> Evaluation: ...
 
 
 class OptimizeResult(dict):
@@ -86,13 +128,13 @@ class Solver:
             return False
 
     def _minimize(
-        self, problem: CountedProblem, budget: int | None, rng: np.random.Generator
+        self, problem: CountedView, budget: int | None, rng: np.random.Generator
     ) -> dict[str, Any]:
         """The hook: minimize ``problem`` through its ``evaluate``; return ``{"nit": ..., "message": ...}``.
 
         Parameters
         ----------
-        problem : CountedProblem
+        problem : CountedView
             The runner's counted problem (read-only): ``evaluate(X, constraints=False,
             pointwise=False)`` takes an ``(n, d)`` population or one ``(d,)`` design and returns
             an `Evaluation` (``f``, ``violation``, ``feasible``; ``G`` and ``values`` when asked
@@ -135,7 +177,7 @@ class Solver:
         """
 
     def minimize(
-        self, problem: CountedProblem, budget: int | None, rng: np.random.Generator
+        self, problem: CountedView, budget: int | None, rng: np.random.Generator
     ) -> dict[str, Any]:
         """Minimize ``problem`` with at most ``budget`` evaluations, drawing only from ``rng``."""
         return self._minimize(problem, budget, rng)
