@@ -344,6 +344,10 @@ class _Contract(pkmbench.Problem):
             f = np.where(left, np.nan, f)
         elif mode == "nan-violation":
             v = np.where(left, np.nan, v)
+        elif mode == "column":
+            return f[:, None], v[:, None]
+        elif mode == "wrong-length":
+            return f[:-1], v[:-1]
         return f, v
 
 
@@ -376,7 +380,7 @@ def _runtime_refuses(mode: str) -> bool:
 
 
 @pytest.mark.parametrize("mode, refused", [
-    ("none", False), ("nan-f", False), ("nan-violation", False),
+    ("none", False), ("nan-f", False), ("nan-violation", False), ("column", False), ("wrong-length", True),
     ("negative-violation", True), ("inf-violation", True), ("minus-inf", True), ("inf-feasible", True),
     pytest.param("finite-infeasible", True),
     pytest.param("fixed-variable", True),
@@ -386,7 +390,8 @@ def test_check_and_runtime_refuse_the_same_outputs(mode, refused):
     (ContractError: the run becomes a failed record) and NaN, counted infeasible by both, passes.
 
     catches: a check refusing NaN that the runtime accepts (the two contracts of 0.2), a check that
-    lets a negative/inf violation, -inf or an inf f at a feasible design through, and (the two
+    lets a negative/inf violation, -inf or an inf f at a feasible design through, a check that
+    refuses the (n, 1) columns the runtime accepts (or either accepting a wrong length), and (the two
     strict xfails, until problem.py refuses them too) the runtime repairing a finite f at an
     infeasible design or accepting a fixed variable lower == upper."""
     assert (_check_refuses(mode), _runtime_refuses(mode)) == (refused, refused)

@@ -62,6 +62,8 @@ def _raw(s: _Subject, p: Any, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         except (TypeError, ValueError):
             raise s.error(f"_evaluate returns a {what} that is not an array of numbers") from None
         want = (n, m) if what == "f" and m > 1 else (n,)
+        if a.shape == (n, 1) and want == (n,):  # a column, as Problem.evaluate accepts it
+            a = a.reshape(n)
         if a.shape != want:
             raise s.error(f"_evaluate returns {what} of shape {a.shape} for {n} designs; "
                           f"it must be {want}, " + ("one row of objectives per design" if m > 1
