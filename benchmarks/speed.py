@@ -46,6 +46,8 @@ import pkmbench  # noqa: E402
 from pkmbench.run.counting import CountedProblem  # noqa: E402
 
 POPULATIONS = (30, 1000)
+#: issue 19 point 8: the counted call at 30 designs within this factor of the raw kernel
+GOAL = 1.3
 
 
 def best_time(fn: Callable[[], Any], repeats: int) -> float:
@@ -55,6 +57,21 @@ def best_time(fn: Callable[[], Any], repeats: int) -> float:
         t = time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - t)
+    return best
+
+
+def best_times(fns: list[Callable[[], Any]], repeats: int) -> list[float]:
+    """Smallest wall time of each of ``fns`` over ``repeats`` rounds, the calls interleaved (one
+    call of each per round), so that a change of load on a shared machine hits all of them alike."""
+    clock = time.perf_counter
+    best = [np.inf] * len(fns)
+    for _ in range(repeats):
+        for i, fn in enumerate(fns):
+            t = clock()
+            fn()
+            dt = clock() - t
+            if dt < best[i]:
+                best[i] = dt
     return best
 
 
@@ -124,17 +141,19 @@ def measure(name: str, params: dict[str, Any], n_ref: int, repeats: int, compile
     cls = pkmbench.problems.get(name)
     p = cls(**params)
     X = designs(p, max(POPULATIONS))
-    ref = reference_of(cls)
-    row: dict[str, Any] = {"name": name, "params": params, "dim": p.dim,
+    # a multi-objective problem's package reference is that of its single-objective sibling
+    ref = reference_of(cls) if p.n_obj == 1 else None
+    row: dict[str, Any] = {"name": name, "params": params, "dim": p.dim, "n_obj": p.n_obj,
                            "backend": getattr(p, "backend", "")}
     with threadpool_limits(1):
         p.evaluate(X[:2])  # compile or load the kernel before timing
         for n in POPULATIONS:
-            reps = repeats * (20 if n <= 30 else 1)
-            row[f"eval_{n}"] = best_time(lambda: p.evaluate(X[:n]), reps) / n
-            row[f"hook_{n}"] = best_time(lambda: p._evaluate(np.ascontiguousarray(X[:n])), reps) / n
+            reps = repeats * (100 if n <= 30 else 1)
+            Xn = X[:n]
             counted = CountedProblem(p)  # no budget: every call is a full one
-            row[f"counted_{n}"] = best_time(lambda: counted.evaluate(X[:n]), reps) / n
+            ev, hook, cnt = best_times([lambda: p.evaluate(Xn), lambda: p._evaluate(np.ascontiguousarray(Xn)),
+                                        lambda: counted.evaluate(Xn)], reps)
+            row[f"eval_{n}"], row[f"hook_{n}"], row[f"counted_{n}"] = ev / n, hook / n, cnt / n
         if row["backend"]:
             old = os.environ.get("PKMBENCH_NO_NUMBA")
             os.environ["PKMBENCH_NO_NUMBA"] = "1"
@@ -177,11 +196,15 @@ def parse_params(items: list[str]) -> dict[str, Any]:
 def print_row(r: dict[str, Any]) -> None:
     us = 1e6
     print(f"\n{r['name']}  {r['params'] or '(defaults)'}  d = {r['dim']}"
+          + (f"  {r['n_obj']} objectives (the counted call includes the archive and COCO indicator)"
+             if r.get("n_obj", 1) > 1 else "")
           + (f"  backend: {r['backend']}" if r["backend"] else ""))
     for n in POPULATIONS:
         line = (f"  population {n:5d}: evaluate {r[f'eval_{n}'] * us:9.3f} us/design "
                 f"(plugin's _evaluate {r[f'hook_{n}'] * us:9.3f}; counted call {r[f'counted_{n}'] * us:9.3f}, "
-                f"x{r[f'counted_{n}'] / r[f'hook_{n}']:.2f} the raw kernel)")
+                f"x{r[f'counted_{n}'] / r[f'hook_{n}']:.2f} the raw kernel"
+                + (f", goal <= x{GOAL:.1f} {'met' if r[f'counted_{n}'] <= GOAL * r[f'hook_{n}'] else 'NOT met'}"
+                   if n == 30 and r.get("n_obj", 1) == 1 else "") + ")")
         if "ref" in r:
             line += (f"   reference / evaluate x{r['ref'] / r[f'eval_{n}']:6.0f} "
                      f"(/ _evaluate x{r['ref'] / r[f'hook_{n}']:6.0f})")
@@ -192,6 +215,8 @@ def print_row(r: dict[str, Any]) -> None:
         print(f"  per-point reference: {r['ref'] * us:10.1f} us/design (best of 3 over {r['ref_designs']} "
               f"designs); max |f - f_ref| {r['max_abs_diff']:.2e}; feasibility disagreements "
               f"{r['feasibility_mismatch']}")
+    elif r.get("n_obj", 1) > 1:
+        print("  per-point reference: none for a multi-objective problem")
     else:
         print("  per-point reference: none (no reference.reference_evaluate in its package)")
     fc = r.get("first_call")

@@ -8,6 +8,7 @@ plugin returns is checked before anyone sees it.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from math import isfinite as _isfinite
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -160,7 +161,20 @@ class Evaluation:
 
 
 _FLOAT = np.dtype(float)
-_min, _max = np.minimum.reduce, np.maximum.reduce
+_min, _max, _sum, _cnz = np.minimum.reduce, np.maximum.reduce, np.add.reduce, np.count_nonzero
+_new = object.__new__
+#: largest population (designs x variables) whose box check uses bounds tiled to its shape
+_TILE_MAX = 1 << 14
+
+
+def _evaluation(f: np.ndarray, v: np.ndarray) -> Evaluation:
+    """``Evaluation(f, v)`` without the frozen dataclass's per-field ``object.__setattr__`` (the
+    hot path builds one per call; ``G`` and ``values`` keep their class defaults, None)."""
+    ev = _new(Evaluation)
+    d = ev.__dict__
+    d["f"] = f
+    d["violation"] = v
+    return ev
 
 
 def box_violation(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -212,6 +226,8 @@ class Problem:
     report_keys: ClassVar[tuple[str, ...]] = ()
     #: the problem's own analyses, run by ``pkmbench study`` (name -> `pkmbench.study.Study`)
     studies: ClassVar[dict[str, Any]] = {}
+    # (private) the box tiled to the last population's shape, see _tile_box
+    _tiled_box = None
 
     def __init__(self, **params: Any) -> None:
         self.params = _params.resolve(type(self).parameters, params, f"problem {self.name!r}")
@@ -332,28 +348,60 @@ class Problem:
         ContractError
             When the plugin's ``_evaluate`` returns something that breaks the contract.
         """
-        if not (type(X) is np.ndarray and X.dtype == _FLOAT and X.ndim == 2):  # a population already?
-            X = self.as_population(X)
-        elif X.shape[1] != self.dim:
-            X = self.as_population(X)  # raises, naming the variables
+        lower = self.lower
+        if not (type(X) is np.ndarray and X.dtype is _FLOAT and X.ndim == 2 and X.shape[1] == len(lower)):
+            X = self.as_population(X)  # converts a design or a list, or raises naming the variables
         n = len(X)
         if n == 0:
             return Evaluation(np.empty((0, self.n_obj)) if self.n_obj > 1 else np.empty(0), np.empty(0))
         self.evaluated += n
-        if ((X >= self.lower) & (X <= self.upper)).all():  # the common case (NaN fails it)
+        # the box check, vectorised once: comparisons against bounds tiled to the population's
+        # shape (numpy's broadcasting loop costs twice the same-shape one at 30 designs)
+        tiled = self._tiled_box
+        if tiled is None or tiled[0] != n or tiled[1] is not lower or tiled[2] is not self.upper:
+            tiled = self._tile_box(n)
+        if _cnz(X >= tiled[3]) + _cnz(X <= tiled[4]) == 2 * X.size:  # inside the box (NaN is not)
             inner = X.copy()  # a copy: the plugin may not alter the caller's array
+            if self.n_obj == 1 and not (constraints or pointwise):
+                out = self._evaluate(inner)
+                if type(out) is tuple and len(out) == 2:  # fast path: float arrays of shape (n,)
+                    f, v = out
+                    if (type(f) is np.ndarray and type(v) is np.ndarray and f.dtype is _FLOAT
+                            and v.dtype is _FLOAT and f.shape == (n,) and v.shape == (n,)):
+                        if not _cnz(v):  # every design feasible (NaN is nonzero): is every f finite?
+                            if _isfinite(_sum(f)):  # a sum is finite only without inf and NaN
+                                return _evaluation(f, v)  # the arrays are the caller's (the contract)
+                        # violation >= 0 (NaN fails min >= 0) and finite, f neither -inf nor NaN, and
+                        # f = +inf exactly where infeasible
+                        elif (_min(v) >= 0.0 and _isfinite(_sum(v)) and _min(f) > -np.inf
+                              and not _cnz((f == np.inf) != (v > 0.0))):
+                            return _evaluation(f, v)
+                f, v = self._checked_output(out, n)
+                return _evaluation(f, v)
             f, v = self._checked(inner)
             if not (constraints or pointwise):
-                return Evaluation(f, v)
+                return _evaluation(f, v)
             return Evaluation(f, v, *self._extras(inner, constraints, pointwise))
-        box = box_violation(X, self.lower, self.upper)
+        box = box_violation(X, lower, self.upper)
         outside = box > 0.0
-        inner = np.clip(np.where(np.isnan(X), 0.5 * (self.lower + self.upper), X),
-                        self.lower, self.upper)
+        inner = np.clip(np.where(np.isnan(X), 0.5 * (lower + self.upper), X), lower, self.upper)
         f, v = self._checked(inner)
         extras = self._extras(inner, constraints, pointwise) if (constraints or pointwise) else (None, None)
         outside_f = outside[:, None] if f.ndim == 2 else outside
         return Evaluation(np.where(outside_f, np.inf, f), v + box, *extras)
+
+    def _tile_box(self, n: int) -> tuple[Any, ...]:
+        """The bounds tiled to ``(n, d)``, cached for the population size last seen (a large
+        population compares against the bounds themselves: broadcasting costs nothing there)."""
+        lower, upper = self.lower, self.upper
+        if n * len(lower) <= _TILE_MAX:
+            lo, hi = np.tile(lower, (n, 1)), np.tile(upper, (n, 1))
+            lo.flags.writeable = hi.flags.writeable = False
+        else:
+            lo, hi = lower, upper
+        tiled = (n, lower, upper, lo, hi)
+        self._tiled_box = tiled
+        return tiled
 
     def _extras(self, X: np.ndarray, constraints: bool, pointwise: bool
                 ) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -385,8 +433,10 @@ class Problem:
 
     def _checked(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Call ``_evaluate`` and check its output (see the class docstring)."""
-        n = len(X)
-        out = self._evaluate(X)
+        return self._checked_output(self._evaluate(X), len(X))
+
+    def _checked_output(self, out: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Check what ``_evaluate`` returned for ``n`` designs (see the class docstring)."""
         if self.n_obj > 1:
             return self._checked_multi(out, n)
         if type(out) is tuple and len(out) == 2:  # fast path: float arrays of shape (n,), few reductions

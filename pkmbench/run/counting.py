@@ -12,6 +12,9 @@ from ..plugin.problem import _FLOAT, Evaluation, Problem
 
 __all__ = ["CountedProblem"]
 
+_clock = time.perf_counter
+_min = np.minimum.reduce
+
 
 class Ledger:
     """What a counted problem observed: the runner's private record of a run's evaluations.
@@ -169,33 +172,37 @@ class CountedProblem:
 
         Each design counts once, whatever is asked of it (``constraints``, ``pointwise``).
         """
-        led = self.__ledger
-        if (constraints and not self.__problem.has_constraints) or (pointwise and not self.__problem.has_pointwise):
-            what = "constraint vector" if constraints and not self.__problem.has_constraints else "per-point values"
-            raise ConfigError(f"problem {self.__problem.name!r} gives no {what}; nothing was evaluated or "
-                              "counted (check has_constraints / has_pointwise first)")
-        if not (type(X) is np.ndarray and X.dtype == _FLOAT and X.ndim == 2
-                and X.shape[1] == self.__problem.dim):  # else converted, or an error before counting
-            X = self.__problem.as_population(X)
-        remaining = np.inf if led.budget is None else led.budget - led.nfev
-        if remaining <= 0:
-            led.exhausted = True
-            led.late += 1
-            raise BudgetExhausted(f"budget of {led.budget} evaluations used up")
-        over = len(X) > remaining
-        if over:
-            X = X[: int(remaining)]
-        t0 = time.perf_counter()
+        problem, led = self.__problem, self.__ledger
+        if constraints or pointwise:
+            if (constraints and not problem.has_constraints) or (pointwise and not problem.has_pointwise):
+                what = "constraint vector" if constraints and not problem.has_constraints else "per-point values"
+                raise ConfigError(f"problem {problem.name!r} gives no {what}; nothing was evaluated or "
+                                  "counted (check has_constraints / has_pointwise first)")
+        if not (type(X) is np.ndarray and X.dtype is _FLOAT and X.ndim == 2
+                and X.shape[1] == len(problem.lower)):  # else converted, or an error before counting
+            X = problem.as_population(X)
+        budget = led.budget
+        over = False
+        if budget is not None:
+            remaining = budget - led.nfev
+            if remaining <= 0:
+                led.exhausted = True
+                led.late += 1
+                raise BudgetExhausted(f"budget of {budget} evaluations used up")
+            if len(X) > remaining:
+                over = True
+                X = X[: int(remaining)]
+        t0 = _clock()
         try:
-            ev = (self.__problem.evaluate(X, constraints=constraints, pointwise=pointwise)
-                  if constraints or pointwise else self.__problem.evaluate(X))
+            ev = (problem.evaluate(X, constraints=constraints, pointwise=pointwise)
+                  if constraints or pointwise else problem.evaluate(X))
         except Exception as e:
-            led.objective_s += time.perf_counter() - t0
+            led.objective_s += _clock() - t0
             led.nfev += len(X)  # the model ran on them: they were paid for
             if led.error is None:
                 led.error = e
             raise
-        led.objective_s += time.perf_counter() - t0
+        led.objective_s += _clock() - t0
         led.ncalls += 1
         if led.front is None:
             _record(led, X, ev)
@@ -203,7 +210,7 @@ class CountedProblem:
             _record_front(led, X, ev)
         if over:
             led.exhausted = True
-            raise BudgetExhausted(f"budget of {led.budget} evaluations used up")
+            raise BudgetExhausted(f"budget of {budget} evaluations used up")
         return ev
 
 
@@ -255,7 +262,7 @@ def _record(led: Ledger, X: np.ndarray, ev: Evaluation) -> None:
             led.trace.append([start + 1, f])
             led.fun, led.x = f, X[0].copy()
         return
-    if not np.minimum.reduce(ev.f) < led.fun:  # the common case: no improvement in this batch
+    if not _min(ev.f) < led.fun:  # the common case: no improvement in this batch
         return
     running = np.minimum.accumulate(np.concatenate([[led.fun], ev.f]))
     improved = np.flatnonzero(running[1:] < running[:-1])
