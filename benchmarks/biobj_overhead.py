@@ -14,7 +14,17 @@ front, so the archive grows to ``--n-front`` points); then microseconds per desi
 ``crc-eai``'s ``evaluate`` on a population of 100 (numba kernel warm, one thread), and the
 bookkeeping as a percentage of it.
 
-    python benchmarks/biobj_overhead.py [--n 10000] [--repeats 5]
+Then issue 21's acceptance measure, on whole runs: a real multi-objective solver (``--solver``,
+default pymoo NSGA-II) at each instance's default budget on crc-eai-biobj, delta-cyl-biobj and
+orthoglide-cube-biobj (whose model is slow), with the archive and indicator bookkeeping on (the
+runner's counted problem as it is) and off (the counted problem with its multi-objective
+bookkeeping replaced by counting only), the two alternated ``--run-repeats`` times in this
+process. It prints CPU and wall seconds of ``solver.minimize`` per run (best of the repeats), the
+difference on - off as a percentage of the run, and the bookkeeping's own time measured inside
+the "on" runs (``_record_front`` timed), also as a percentage: the goal is at most 10 %.
+
+    python benchmarks/biobj_overhead.py [--n 10000] [--repeats 5] [--run-repeats 3]
+                                        [--instances crc-eai-biobj,...] [--no-streams]
 """
 
 from __future__ import annotations
@@ -97,13 +107,93 @@ def crc_eai_us_per_design(repeats: int) -> float | None:
         return None
 
 
+INSTANCES = ("crc-eai-biobj", "delta-cyl-biobj", "orthoglide-cube-biobj")
+
+
+def whole_runs(instances, solver_name: str, repeats: int, seed: int = 0) -> list[dict]:
+    """Whole runs with the bookkeeping on and off, alternated (see the module docstring)."""
+    import pkmbench
+    from pkmbench.run import counting
+
+    real = counting._record_front
+    spent = [0.0]
+
+    def timed(led, X, ev):
+        t = time.process_time()
+        real(led, X, ev)
+        spent[0] += time.process_time() - t
+
+    def off(led, X, ev):  # what the counter still does without an archive: count
+        led.nfev += len(X)
+
+    rows = []
+    for name in instances:
+        problem = pkmbench.get_problem(name)
+        problem.warm()
+        budget = problem.default_budget
+        best = {"on": (np.inf, np.inf), "off": (np.inf, np.inf)}
+        book, size, nfev = np.inf, 0, 0
+        for r in range(repeats):
+            for mode in (("on", "off") if r % 2 == 0 else ("off", "on")):
+                counting._record_front = timed if mode == "on" else off
+                spent[0] = 0.0
+                counted = counting.CountedProblem(problem, budget)
+                solver = pkmbench.get_solver(solver_name)
+                rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0,)))
+                w, c = time.perf_counter(), time.process_time()
+                try:
+                    solver.minimize(counted, budget, rng)
+                except pkmbench.BudgetExhausted:
+                    pass
+                c, w = time.process_time() - c, time.perf_counter() - w
+                counting._record_front = real
+                best[mode] = (min(best[mode][0], c), min(best[mode][1], w))
+                if mode == "on":
+                    book = min(book, spent[0])
+                    led = counting.ledger(counted)
+                    size, nfev = len(led.archive), led.nfev
+        rows.append({"instance": name, "budget": budget, "nfev": nfev, "archive": size,
+                     "cpu_on": best["on"][0], "cpu_off": best["off"][0],
+                     "wall_on": best["on"][1], "wall_off": best["off"][1], "bookkeeping": book})
+    return rows
+
+
+def print_runs(rows, solver_name: str, repeats: int) -> None:
+    print(f"\nwhole runs: {solver_name} at each instance's default budget, bookkeeping on vs off "
+          f"alternated, best of {repeats} each (seconds of solver.minimize)")
+    print(f"{'instance':<23} {'budget':>6} {'archive':>7} {'cpu on':>7} {'cpu off':>7} {'wall on':>7} "
+          f"{'wall off':>8} {'on-off':>7} {'bookkeeping':>11} {'share':>6}  goal <= 10 %")
+    for r in rows:
+        diff = 100 * (r["cpu_on"] - r["cpu_off"]) / r["cpu_on"]
+        share = 100 * r["bookkeeping"] / r["cpu_on"]
+        print(f"{r['instance']:<23} {r['budget']:>6} {r['archive']:>7} {r['cpu_on']:7.2f} {r['cpu_off']:7.2f} "
+              f"{r['wall_on']:7.2f} {r['wall_off']:8.2f} {diff:6.1f}% {r['bookkeeping']:10.3f}s {share:5.1f}%"
+              f"  {'met' if share <= 10 else 'NOT met'}")
+    print("(on-off: CPU difference as % of the run with the bookkeeping, noisy on a loaded machine; "
+          "share: the bookkeeping's own CPU time inside the 'on' runs as % of that run)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10_000)
     ap.add_argument("--n-front", type=int, default=3000,
                     help="length of the on-front stream (its archive keeps every point)")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--run-repeats", type=int, default=3, help="whole runs per instance and mode")
+    ap.add_argument("--instances", default=",".join(INSTANCES))
+    ap.add_argument("--solver", default="pymoo-nsga2")
+    ap.add_argument("--no-streams", action="store_true", help="only the whole runs")
+    ap.add_argument("--no-runs", action="store_true", help="only the synthetic streams")
     a = ap.parse_args()
+    if not a.no_streams:
+        streams(a)
+    if not a.no_runs:
+        with threadpool_limits(1):
+            rows = whole_runs([i for i in a.instances.split(",") if i], a.solver, a.run_repeats)
+        print_runs(rows, a.solver, a.run_repeats)
+
+
+def streams(a) -> None:
     with threadpool_limits(1):
         rows = []
         for name, stream in (("converging", converging_stream(a.n)),

@@ -234,3 +234,94 @@ def test_registry_lookups_are_thread_safe(toy):
     with ThreadPoolExecutor(8) as pool:
         names = list(pool.map(lambda _: pkmbench.get_problem("toy-sphere").name, range(32)))
     assert names == ["toy-sphere"] * 32
+
+
+class _Scripted(pkmbench.Problem):
+    """A 2-variable box [0, 1] x [-1, 2] whose _evaluate returns what the test scripts (or, by
+    default, f = x0 + x1 and violation 0), recording the arrays it was given."""
+
+    name = "scripted"
+
+    def _variables(self):
+        return [pkmbench.Variable("a", 0.0, 1.0), pkmbench.Variable("b", -1.0, 2.0)]
+
+    def _evaluate(self, X):
+        self.seen = X
+        if getattr(self, "script", None) is not None:
+            return self.script(X)
+        return X[:, 0] + X[:, 1], np.zeros(len(X))
+
+
+def test_box_check_at_every_population_size_matches_a_per_design_reference():
+    """Populations of 3, 30, 1, 3 and 9,000 designs (the last beyond the tiled-bounds cache) with
+    designs on the bounds, one ulp outside, NaN and -0.0 on a bound of 0, against a per-design
+    Python reference of the box rule; and the plugin gets a copy, bit-equal to the in-box designs.
+    catches: bounds tiled for an earlier population size reused, only one side of the box
+    checked, NaN taken as inside, a bound itself counted as outside, the caller's array handed
+    to the plugin, -0.0 turned into 0.0 on its way to the plugin.
+    """
+    p = _Scripted()
+    lo, hi = [0.0, -1.0], [1.0, 2.0]
+    special = np.array([[0.0, -1.0], [1.0, 2.0], [-0.0, 0.5], [np.nextafter(0.0, -1), 0.5],
+                        [0.5, np.nextafter(2.0, 3)], [np.nan, 0.5], [0.5, -1.5], [2.0, 3.0]])
+    rng = np.random.default_rng(3)
+    for n in (3, 30, 1, 3, 9000):
+        if n > len(special):  # every special design, among uniform ones around the box
+            X = rng.permutation(np.vstack([special, rng.uniform(-0.2, 1.2, (n - len(special), 2)) * [1, 3]
+                                           - [0, 1]]))
+        else:
+            X = special[-n:]
+        ev = p.evaluate(X)
+        for i, x in enumerate(X):
+            inside = all(lo[k] <= x[k] <= hi[k] for k in range(2))  # False for NaN
+            if inside:
+                assert ev.violation[i] == 0.0 and ev.f[i] == x[0] + x[1]
+            else:
+                assert ev.f[i] == np.inf and ev.violation[i] > 0.0
+    X = special[:3].copy()  # all inside (two on the bounds, -0.0 on the bound 0)
+    p.evaluate(X)
+    assert p.seen is not X and p.seen.tobytes() == X.tobytes() and np.signbit(p.seen[2, 0])
+    p.seen[:] = 7.0  # a plugin that writes into its input does not reach the caller's array
+    assert X.tobytes() == special[:3].tobytes()
+
+
+def test_contract_checks_of_the_fast_path_refuse_and_repair_as_the_slow_path():
+    """At 30 designs (the hot path): f = inf with violation 0, a finite f with violation > 0 and a
+    negative or infinite violation are refused; NaN is repaired to infeasible; finite values whose
+    sum overflows (1e308 each) are accepted unchanged.
+    catches: the all-feasible shortcut accepting inf, the mixed check accepting a finite
+    infeasible f, a negative violation let through, NaN credited, the finite-sum shortcut refusing
+    a valid population.
+    """
+    from pkmbench.errors import ContractError
+
+    p = _Scripted()
+    X = np.tile([0.5, 0.5], (30, 1))
+    zeros, ones = np.zeros(30), np.ones(30)
+
+    def f_with(i, value, base=zeros):
+        f = base.copy()
+        f[i] = value
+        return f
+
+    bad = {
+        "inf at violation 0": lambda X: (f_with(7, np.inf), zeros.copy()),
+        "finite f where infeasible": lambda X: (f_with(3, 1.0, np.full(30, np.inf)), ones.copy()),
+        "negative violation": lambda X: (zeros.copy(), f_with(5, -1e-300)),
+        "infinite violation": lambda X: (np.full(30, np.inf), f_with(5, np.inf, ones)),
+        "f = -inf": lambda X: (f_with(2, -np.inf), zeros.copy()),
+    }
+    for what, script in bad.items():
+        p.script = script
+        with pytest.raises(ContractError):
+            p.evaluate(X)
+    p.script = lambda X: (f_with(4, np.nan), zeros.copy())
+    ev = p.evaluate(X)
+    assert ev.f[4] == np.inf and ev.violation[4] == 1.0 and ev.violation.sum() == 1.0
+    p.script = lambda X: (np.full(30, 1e308), zeros.copy())
+    ev = p.evaluate(X)
+    assert (ev.f == 1e308).all() and (ev.violation == 0.0).all()
+    mixed = np.where(np.arange(30) % 3 == 0, np.inf, 2.0), np.where(np.arange(30) % 3 == 0, 0.5, 0.0)
+    p.script = lambda X: (mixed[0].copy(), mixed[1].copy())
+    ev = p.evaluate(X)
+    assert ev.f.tolist() == mixed[0].tolist() and ev.violation.tolist() == mixed[1].tolist()

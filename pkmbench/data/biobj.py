@@ -105,6 +105,12 @@ COCO_BIOBJ_TARGETS.setflags(write=False)
 # Largest number of float64 cells a vectorised step may allocate at once (8 MiB).
 _CHUNK = 1 << 20
 
+_all = np.logical_and.reduce
+
+
+def _any0(a: np.ndarray) -> np.ndarray:
+    return np.logical_or.reduce(a, axis=0)
+
 
 # --------------------------------------------------------------------------- normalisation
 
@@ -142,22 +148,33 @@ def coco_normalize(F, ideal, nadir) -> np.ndarray:
     """
     F = _as_2d(F)
     ideal, nadir = _bounds(ideal, nadir, F.shape[1])
+    return _normalize(F, ideal, nadir - ideal)
+
+
+def _normalize(F: np.ndarray, ideal: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """`coco_normalize` of a checked (n, m) float array, ``span = nadir - ideal`` (the archive's
+    hot path: the bounds were checked once, when the archive was made)."""
     with np.errstate(invalid="ignore", over="ignore"):
-        N = (F - ideal) / (nadir - ideal)
+        N = (F - ideal) / span
         N = np.floor(N / MO_DISCRETIZATION + 0.5) * MO_DISCRETIZATION
     N[N < 0] = 0.0
     if N.shape[1] == 2:
-        for i in (0, 1):
-            hit = (np.abs(N[:, i]) < MO_PRECISION) & (N[:, 1 - i] < 1)
-            N[hit, 1 - i] = 1.0
+        c0, c1 = N[:, 0], N[:, 1]
+        hit = (np.abs(c0) < MO_PRECISION) & (c1 < 1)
+        c1[hit] = 1.0
+        hit = (np.abs(c1) < MO_PRECISION) & (c0 < 1)
+        c0[hit] = 1.0
     return N
 
 
 def within_roi(N) -> np.ndarray:
     """[mo] ``mo_is_within_ROI`` of normalised rows: each coordinate ~0, ~1 or in (0, 1)."""
-    N = _as_2d(N)
+    return _within_roi(_as_2d(N))
+
+
+def _within_roi(N: np.ndarray) -> np.ndarray:
     ok = (np.abs(N) < MO_PRECISION) | (np.abs(N - 1) < MO_PRECISION) | ((N > 0) & (N < 1))
-    return ok.all(axis=1)
+    return np.logical_and.reduce(ok, axis=1)
 
 
 def distance_to_roi(N) -> np.ndarray:
@@ -167,14 +184,18 @@ def distance_to_roi(N) -> np.ndarray:
     ``d = y - 1`` are positive, else the positive one (COCO's branches, literally); for more
     objectives the Euclidean norm of the positive excesses (the same formula).
     """
-    N = _as_2d(N)
+    return _distance_to_roi(_as_2d(N))
+
+
+def _distance_to_roi(N: np.ndarray) -> np.ndarray:
     D = N - 1.0
     if N.shape[1] == 2:
         d0, d1 = D[:, 0], D[:, 1]
-        out = np.where((d0 > 0) & (d1 > 0), np.sqrt(d0 ** 2 + d1 ** 2), np.where(d0 > 0, d0, d1))
+        p0 = d0 > 0
+        out = np.where(p0 & (d1 > 0), np.sqrt(d0 ** 2 + d1 ** 2), np.where(p0, d0, d1))
     else:
         out = np.sqrt((np.maximum(D, 0.0) ** 2).sum(axis=1))
-    out[within_roi(N)] = 0.0
+    out[_within_roi(N)] = 0.0
     return out
 
 
@@ -256,6 +277,7 @@ class ParetoArchive:
         if (ideal is None) != (nadir is None):
             raise ConfigError("give both ideal and nadir, or neither")
         self.ideal, self.nadir = (None, None) if ideal is None else _bounds(ideal, nadir, n_obj)
+        self._span = None if ideal is None else self.nadir - self.ideal
         self._keys = np.empty((0, n_obj))
         self._F = np.empty((0, n_obj))
         self._X: np.ndarray | None = None
@@ -349,7 +371,7 @@ class ParetoArchive:
         if len(rows) == 0:
             return False
         if self.ideal is not None:
-            keys = coco_normalize(F[rows], self.ideal, self.nadir)
+            keys = _normalize(F[rows], self.ideal, self._span)
         else:
             keys = F[rows]
         # 1. drop batch points weakly dominated by the archive as it was
@@ -371,10 +393,14 @@ class ParetoArchive:
                 step = max(1, _CHUNK // (c * self.n_obj))
                 for s in range(0, c, step):
                     W[s:s + step] = (keys[s:s + step, None, :] <= keys[None, :, :]).all(axis=2)
-            entered = ~np.triu(W, 1).any(axis=0)  # no i < j with W[i, j]
-            if not entered.all():
+            idx = np.arange(c)
+            before = idx[:, None] < idx[None, :]  # i < j (np.triu's mask, without its overhead)
+            entered = ~_any0(W & before)  # no i < j with W[i, j]
+            if not _all(entered):
                 rows, keys, W = rows[entered], keys[entered], W[np.ix_(entered, entered)]
-            later_dom = np.tril(W, -1).any(axis=0)
+                idx = np.arange(len(rows))
+                before = idx[:, None] < idx[None, :]
+            later_dom = _any0(W & before.T)  # some i > j with W[i, j]
         e_nfev = nfev_start + 1 + rows.astype(np.int64)
         self.last_entered = Entered(e_nfev, F[rows], keys)
         # 3. the archive's points dominated by an entered one leave; entered points dominated by a
@@ -589,7 +615,7 @@ class CocoIndicator:
                 U = np.concatenate([before, E[:i + 1]])
                 U = U[(U < 1).all(axis=1)]
                 hv[i] = moocore.hypervolume(U, ref=ref) if len(U) else 0.0
-        dist = np.minimum.accumulate(np.minimum(distance_to_roi(E), self.penalty))
+        dist = np.minimum.accumulate(np.minimum(_distance_to_roi(E), self.penalty))
         diff = self.reference - hv + np.where(np.abs(hv) < MO_PRECISION, dist, 0.0)
         self.hv, self.penalty = float(hv[-1]), float(dist[-1])
         self._last = np.column_stack([ent.nfev.astype(float), diff])

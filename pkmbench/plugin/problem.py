@@ -8,7 +8,6 @@ plugin returns is checked before anyone sees it.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from math import isfinite as _isfinite
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -161,7 +160,7 @@ class Evaluation:
 
 
 _FLOAT = np.dtype(float)
-_min, _max, _sum, _cnz = np.minimum.reduce, np.maximum.reduce, np.add.reduce, np.count_nonzero
+_min, _max, _cnz, _isfinite_a = np.minimum.reduce, np.maximum.reduce, np.count_nonzero, np.isfinite
 _new = object.__new__
 #: largest population (designs x variables) whose box check uses bounds tiled to its shape
 _TILE_MAX = 1 << 14
@@ -369,11 +368,11 @@ class Problem:
                     if (type(f) is np.ndarray and type(v) is np.ndarray and f.dtype is _FLOAT
                             and v.dtype is _FLOAT and f.shape == (n,) and v.shape == (n,)):
                         if not _cnz(v):  # every design feasible (NaN is nonzero): is every f finite?
-                            if _isfinite(_sum(f)):  # a sum is finite only without inf and NaN
+                            if _cnz(_isfinite_a(f)) == n:
                                 return _evaluation(f, v)  # the arrays are the caller's (the contract)
                         # violation >= 0 (NaN fails min >= 0) and finite, f neither -inf nor NaN, and
                         # f = +inf exactly where infeasible
-                        elif (_min(v) >= 0.0 and _isfinite(_sum(v)) and _min(f) > -np.inf
+                        elif (_min(v) >= 0.0 and _max(v) < np.inf and _min(f) > -np.inf
                               and not _cnz((f == np.inf) != (v > 0.0))):
                             return _evaluation(f, v)
                 f, v = self._checked_output(out, n)
