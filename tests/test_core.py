@@ -253,7 +253,7 @@ class _Scripted(pkmbench.Problem):
 
 
 def test_box_check_at_every_population_size_matches_a_per_design_reference():
-    """Populations of 3, 30, 1, 3 and 9,000 designs (the last beyond the tiled-bounds cache) with
+    """Populations of 3, 30, 1, 3 and 9,000 designs (the last beyond the tiled-bounds cache, 4,096 cells) with
     designs on the bounds, one ulp outside, NaN and -0.0 on a bound of 0, against a per-design
     Python reference of the box rule; and the plugin gets a copy, bit-equal to the in-box designs.
     catches: bounds tiled for an earlier population size reused, only one side of the box

@@ -106,6 +106,8 @@ COCO_BIOBJ_TARGETS.setflags(write=False)
 _CHUNK = 1 << 20
 
 _all = np.logical_and.reduce
+_NO_ROWS = np.empty((0, 2))
+_NO_ROWS.setflags(write=False)
 
 
 def _any0(a: np.ndarray) -> np.ndarray:
@@ -367,7 +369,7 @@ class ParetoArchive:
         self.nfev_seen = nfev_start + n
         self.last_entered = self._no_entry
 
-        rows = np.flatnonzero(feasible)
+        rows = feasible.nonzero()[0]
         if len(rows) == 0:
             return False
         if self.ideal is not None:
@@ -479,7 +481,7 @@ def _hv2d_sequence(S: np.ndarray, E: np.ndarray) -> np.ndarray:
     """
     k = len(E)
     S = S[(S[:, 0] < 1) & (S[:, 1] < 1)]          # a contiguous slice of the sorted archive
-    t = np.flatnonzero((E[:, 0] < 1) & (E[:, 1] < 1))
+    t = ((E[:, 0] < 1) & (E[:, 1] < 1)).nonzero()[0]
     out = np.empty(k)
     if len(t) == 0:
         out[:] = 0.0 if len(S) == 0 else float(np.dot(np.diff(np.append(S[:, 0], 1.0)), 1.0 - S[:, 1]))
@@ -493,7 +495,9 @@ def _hv2d_sequence(S: np.ndarray, E: np.ndarray) -> np.ndarray:
     x, y = U[:, 0], U[:, 1]
     tt = np.zeros(len(U), dtype=np.int64)
     tt[new_i] = t
-    w = np.diff(np.append(x, 1.0))
+    w = np.empty(len(x))                          # np.diff(np.append(x, 1.0)), without its wrappers
+    np.subtract(x[1:], x[:-1], out=w[:-1])
+    w[-1] = 1.0 - x[-1]
     first = int(pos[0])                           # union index of the leftmost point of E
     # S alone is non-dominated and sorted: its running minimum of y is y itself
     left = float(np.dot(w[:first], 1.0 - y[:first]))
@@ -600,7 +604,7 @@ class CocoIndicator:
     def update(self, F, X=None, nfev_start: int | None = None, violation=None) -> bool:
         """Offer a batch (see :meth:`ParetoArchive.update`); return whether the archive changed."""
         before = self.archive._keys     # replaced, never written in place, by update
-        self._last = np.empty((0, 2))
+        self._last = _NO_ROWS
         if not self.archive.update(F, X, nfev_start, violation):
             return False
         ent = self.archive.last_entered
@@ -618,7 +622,10 @@ class CocoIndicator:
         dist = np.minimum.accumulate(np.minimum(_distance_to_roi(E), self.penalty))
         diff = self.reference - hv + np.where(np.abs(hv) < MO_PRECISION, dist, 0.0)
         self.hv, self.penalty = float(hv[-1]), float(dist[-1])
-        self._last = np.column_stack([ent.nfev.astype(float), diff])
+        last = np.empty((len(diff), 2))
+        last[:, 0] = ent.nfev
+        last[:, 1] = diff
+        self._last = last
         self._rows.append(self._last)
         return True
 

@@ -163,7 +163,7 @@ _FLOAT = np.dtype(float)
 _min, _max, _cnz, _isfinite_a = np.minimum.reduce, np.maximum.reduce, np.count_nonzero, np.isfinite
 _new = object.__new__
 #: largest population (designs x variables) whose box check uses bounds tiled to its shape
-_TILE_MAX = 1 << 14
+_TILE_MAX = 1 << 12  # 4,096 cells: at most 64 KiB of tiled bounds kept with the problem
 
 
 def _evaluation(f: np.ndarray, v: np.ndarray) -> Evaluation:

@@ -242,7 +242,7 @@ def _record_front(led: Ledger, X: np.ndarray, ev: Evaluation) -> None:
         return
     rows = getattr(led.front, "last_trace", None)
     if rows is not None and len(rows):
-        led.trace.extend([int(r[0]), float(r[1])] for r in rows)
+        led.trace.extend([int(e), d] for e, d in rows.tolist())
         led.fun = float(led.front.value)
 
 
