@@ -4,20 +4,91 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import os
+import signal
 import socket
 import threading
 import time
+import uuid
 from collections.abc import Iterable, Iterator
 from concurrent.futures import CancelledError
 from typing import Any
 
-from ...errors import ConfigError
+from ...errors import ConfigError, PkmbenchError
 from ..plan import RunSpec
 from .isolation import Task, _failed, sigterm_raises, timeout_message
 from .launcher import run_on_worker
 from .local import Plugin, by_name
 
-__all__ = ["DaskExecutor", "check_scheduler"]
+__all__ = ["DaskExecutor", "RunLost", "WorkersGone", "check_scheduler"]
+
+
+class RunLost(Exception):
+    """Raised by a task that finds its run already started once: the worker running it was lost."""
+
+
+class WorkersGone(PkmbenchError):
+    """No Dask worker has been connected for a while: the runs in flight cannot end (one line)."""
+
+
+#: on a worker process: Dask key of each run in progress -> the native id of the thread running it
+_active: dict[str, int] = {}
+
+
+def _guarded(remote: Any, started: str, task: Task, spec: RunSpec, timeout: float | None,
+             memory_mb: int | None, **kw: Any) -> dict[str, Any]:
+    """The Dask task: ``remote(task, spec, ...)`` once, never a second time after a lost worker.
+
+    The scheduler reschedules a task whose worker died (up to its own
+    ``distributed.scheduler.allowed-failures``, 3 by default on a cluster pkmbench did
+    not start). The first attempt sets the Dask `Event` named ``started``; an attempt
+    that finds it set raises `RunLost` at once, so a run that kills its worker costs
+    that one worker and never the next ones.
+    """
+    from distributed import Event, get_worker
+
+    flag = Event(started)
+    if flag.is_set():
+        raise RunLost("the Dask worker running this run was lost (its process died or was restarted)")
+    flag.set()
+    key = get_worker().get_current_task()
+    _active[key] = threading.get_native_id()
+    try:
+        return remote(task, spec, timeout, memory_mb, **kw)
+    finally:
+        _active.pop(key, None)
+
+
+def _children(pid: int, tid: int) -> list[int]:
+    """The processes started by thread ``tid`` of process ``pid`` (Linux /proc; [] elsewhere)."""
+    try:
+        with open(f"/proc/{pid}/task/{tid}/children") as fh:
+            return [int(c) for c in fh.read().split()]
+    except (OSError, ValueError):
+        return []
+
+
+def _stop_runs(keys: list[str]) -> int:
+    """On a worker: kill the isolated run of each task in ``keys`` still running here; how many.
+
+    A task's run is a child of the run launcher that its worker thread started
+    (`pkmbench.run.executors.launcher`), in a process group of its own: that group is
+    killed, the launcher reports the run's death to the task, and the worker thread is
+    free again (the launcher stays warm for the next run).
+    """
+    n = 0
+    for key in keys:
+        tid = _active.get(key)
+        if tid is None:
+            continue
+        for launcher in _children(os.getpid(), tid):
+            for run in _children(launcher, launcher):
+                try:
+                    os.killpg(run, signal.SIGKILL)
+                    n += 1
+                except OSError:
+                    pass
+    return n
 
 
 class DaskExecutor:
@@ -27,18 +98,45 @@ class DaskExecutor:
     launcher (`pkmbench.run.executors.launcher`), so a crash, exit or timeout of the run
     is its failed record (as under the local executor) and never kills or blocks the
     worker; unsafe solvers never share a process even on a threaded worker. With ``scheduler=None`` a `LocalCluster` of
-    ``jobs`` single-threaded worker processes is started and closed by pkmbench. A
-    task whose worker is lost anyway is not retried (``allowed-failures = 0``) and
-    gets a failed record. With a ``timeout``, a task that has not returned well after
-    it (``1.5 timeout + 30 s``: its worker is stuck) is cancelled, its worker
-    restarted (so the cluster is not poisoned), and the run recorded as timed out.
+    ``jobs`` single-threaded worker processes is started and closed by pkmbench.
+
+    A lost worker. A task whose worker dies anyway (a run that kills it, the
+    out-of-memory killer) is recorded as failed ("the Dask worker running this run was
+    lost") and never run again: the cluster pkmbench starts has
+    ``distributed.scheduler.allowed-failures = 0`` on its scheduler, and on any cluster
+    a task that the scheduler reschedules finds that it started before and fails at
+    once (`_guarded`), so such a run costs one worker restart, not ``allowed-failures
+    + 1``. Tasks are submitted with ``retries=0``. Only the runs that pkmbench itself
+    took down while restarting a stuck worker (below) are submitted again, once.
+
+    With a ``timeout``, a task that has not returned well after it (``1.5 timeout +
+    30 s``: its worker is stuck) is cancelled, its worker restarted (so the cluster is
+    not poisoned), and the run recorded as timed out.
+
+    Interruption. When the client stops early (Ctrl-C, SIGTERM, a store error), its
+    futures are cancelled and the isolated runs they were executing are killed on the
+    workers, so an interrupted benchmark leaves no run occupying a worker of a shared
+    cluster.
+
+    No worker left. When the scheduler has had no worker for ``no_worker_wait`` seconds
+    while runs are pending, the benchmark stops with `WorkersGone` (one line; the runs
+    stored so far are kept, and the same command resumes once workers are back). The
+    runs in flight are not recorded as failed: the cluster, not the solver, failed.
+
+    Logging. distributed's own messages are silenced (workers of the cluster pkmbench
+    starts log at CRITICAL only, the client's ``distributed`` logger likewise while
+    the runs go on): a failed record carries the reason, and shutdown prints nothing.
     """
 
     name = "dask"
-    #: the function a task runs on the worker
+    #: the function a task runs on the worker (wrapped by `_guarded`)
     remote = staticmethod(run_on_worker)
     #: seconds beyond 1.5 timeout before a task that has not returned is given up
     watchdog_grace = 30.0
+    #: seconds without any worker before the benchmark stops (`WorkersGone`)
+    no_worker_wait = 60.0
+    #: seconds between checks for workers while waiting for runs
+    poll = 1.0
 
     def __init__(self, jobs: int, scheduler: str | None = None, timeout: float | None = None,
                  memory_mb: int | None = None) -> None:
@@ -74,89 +172,159 @@ class DaskExecutor:
         quiet = logging.getLogger("distributed")
         old_level = quiet.level
         quiet.setLevel(logging.CRITICAL)  # the failed record carries the reason
-        with sigterm_raises(), dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-            cluster = None
-            if self.scheduler:
+        try:
+            with sigterm_raises():
+                cluster = None
+                if self.scheduler:
+                    try:
+                        client = Client(self.scheduler, timeout=10)
+                    except Exception as e:  # it answered the check: a TLS or version mismatch, a timeout
+                        raise ConfigError(f"--scheduler {self.scheduler!r}: cannot connect a client "
+                                          f"({type(e).__name__}: {_one_line(e)})") from None
+                else:
+                    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+                        cluster = LocalCluster(n_workers=self.jobs, threads_per_worker=1, processes=True,
+                                               dashboard_address=None, silence_logs=logging.CRITICAL,
+                                               scheduler_kwargs={"allowed_failures": 0})
+                    client = Client(cluster)
                 try:
-                    client = Client(self.scheduler, timeout=10)
-                except (OSError, TimeoutError, asyncio.TimeoutError) as e:  # it answered the check
-                    raise ConfigError(f"--scheduler {self.scheduler!r}: cannot connect a client "
-                                      f"({e})") from None
-            else:
-                cluster = LocalCluster(n_workers=self.jobs, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
-                client = Client(cluster)
-            try:
-                yield from self._drive(client, cluster, task, specs)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
-                quiet.setLevel(old_level)
+                    yield from self._drive(client, cluster, task, specs)
+                finally:  # the client first (no more requests), then the workers, then the scheduler
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+        finally:
+            quiet.setLevel(old_level)
 
     def _drive(self, client: Any, cluster: Any, task: Task,
                specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
-        from distributed import wait as dask_wait
+        from distributed import Event, KilledWorker, wait as dask_wait
 
         # back-pressure: at most one run in flight per worker thread, the next
         # submitted as one finishes, so a lost worker holds no queued runs
         slots = self.jobs if cluster is not None else max(1, sum(client.nthreads().values()))
         pending = iter(specs)
-        futures: dict[Any, tuple[RunSpec, float]] = {}
+        futures: dict[Any, tuple[RunSpec, float, str]] = {}  # -> (spec, submitted, started-Event name)
         grace = None if self.timeout is None else 1.5 * self.timeout + self.watchdog_grace
         # sent with every task (one entry per plugin name: short), not scattered: a task
         # must not depend on data that a restarted or lost worker takes with it
         warm = {"plugins": self.plugins} if self.plugins else {}
+        victims: set[str] = set()  # run ids taken down by a restart of ours: run once more
+        again: list[RunSpec] = []
 
         def submit() -> None:
-            spec = next(pending, None)
+            spec = again.pop(0) if again else next(pending, None)
             if spec is None:
                 return
-            fut = client.submit(self.remote, task, spec, self.timeout, self.memory_mb, pure=False,
-                                key=f"pkmbench-{spec.run_id}", **warm)
-            futures[fut] = (spec, time.monotonic())
+            started = f"pkmbench-started-{uuid.uuid4().hex}"
+            key = f"pkmbench-{spec.run_id}" + ("-again" if spec.run_id in victims else "")
+            fut = client.submit(_guarded, self.remote, started, task, spec, self.timeout, self.memory_mb,
+                                pure=False, key=key, retries=0, **warm)
+            futures[fut] = (spec, time.monotonic(), started)
+
+        def forget(started: str) -> None:
+            try:
+                Event(started, client=client).clear()
+            except Exception:
+                pass
 
         for _ in range(slots):
             submit()
+        no_worker_since: float | None = None
         try:
             while futures:
+                left = self.poll
+                if grace is not None:
+                    left = max(0.05, min(min(t0 for _, t0, _ in futures.values()) + grace - time.monotonic(),
+                                         left))
                 try:
-                    left = None if grace is None else max(
-                        0.05, min(t0 for _, t0 in futures.values()) + grace - time.monotonic())
                     done, _ = dask_wait(list(futures), timeout=left, return_when="FIRST_COMPLETED")
                 except (TimeoutError, asyncio.TimeoutError):
                     done = set()
                 except CancelledError:  # cancelled on the cluster: each gets its failed record
                     done = {fut for fut in futures if fut.done()}
                 for fut in done:
-                    spec, _ = futures.pop(fut)
+                    spec, _, started = futures.pop(fut)
+                    forget(started)
                     try:
                         rec = fut.result()
-                    except Exception as e:  # KilledWorker, lost task, ...
-                        rec = _failed(spec, f"dask task failed: {type(e).__name__}: {e}")
+                    except (KilledWorker, RunLost) as e:
+                        if spec.run_id in victims and not fut.key.endswith("-again"):
+                            again.append(spec)  # a run we took down ourselves: once more
+                            submit()
+                            continue
+                        rec = _failed(spec, "the Dask worker running this run was lost "
+                                            f"({type(e).__name__}); not retried")
+                    except Exception as e:  # a lost task, a cancellation, ...
+                        rec = _failed(spec, f"dask task failed: {type(e).__name__}: {_one_line(e)}")
                     submit()
                     yield spec, rec
                 if grace is not None:
-                    for fut, (spec, t0) in list(futures.items()):
+                    for fut, (spec, t0, started) in list(futures.items()):
                         if time.monotonic() - t0 > grace:
                             futures.pop(fut)
-                            self._abandon(client, fut)
+                            victims.update(self._abandon(client, fut, futures))
+                            forget(started)
                             submit()
                             yield spec, _failed(spec, timeout_message(self.timeout), stop_reason="timeout",
                                                 wall_s=time.monotonic() - t0)
+                if futures and not done:
+                    if client.nthreads():
+                        no_worker_since = None
+                    elif no_worker_since is None:
+                        no_worker_since = time.monotonic()
+                    elif time.monotonic() - no_worker_since >= self.no_worker_wait:
+                        where = self.scheduler or "the local cluster"
+                        raise WorkersGone(
+                            f"no Dask worker is left on {where} (none for {self.no_worker_wait:g} s); "
+                            f"{len(futures)} runs in flight are not stored; the stored runs are kept: "
+                            "run the same command again to resume once workers are back")
         finally:
-            client.cancel(list(futures))
+            if futures:  # interrupted, stopped or abandoned: leave nothing running on the cluster
+                keys = [fut.key for fut in futures]
+                try:
+                    client.cancel(list(futures), force=True)
+                except Exception:
+                    pass
+                _stop_everywhere(client, keys)
+                for _, _, started in futures.values():
+                    forget(started)
 
     @staticmethod
-    def _abandon(client: Any, fut: Any) -> None:
-        """Cancel a stuck task and restart the worker it holds, so the cluster is not poisoned."""
+    def _abandon(client: Any, fut: Any, others: dict[Any, Any]) -> list[str]:
+        """Cancel a stuck task and restart the worker it holds, so the cluster is not poisoned.
+
+        Returns the run ids of the other runs that were on that worker (the restart takes
+        them down too: they are not the runs' fault, and run once more)."""
+        victims: list[str] = []
         try:
-            workers = [w for w, keys in client.processing().items() if fut.key in keys]
-            client.cancel([fut])
+            processing = client.processing()
+            workers = [w for w, keys in processing.items() if fut.key in keys]
+            held = {k for w in workers for k in processing[w]}
+            victims = [spec.run_id for f, (spec, *_) in others.items() if f.key in held]
+            client.cancel([fut], force=True)
             if workers:
                 client.restart_workers(workers, raise_for_error=False)
         except Exception:  # a worker that cannot be restarted is the cluster's to replace
             pass
+        return victims
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split())[:300]
+
+
+def _stop_everywhere(client: Any, keys: list[str], timeout: float = 10.0) -> None:
+    """Kill on every worker the runs of the tasks ``keys`` (`_stop_runs`), waiting ``timeout`` s at most."""
+    def call() -> None:
+        try:
+            client.run(_stop_runs, keys, on_error="ignore")
+        except Exception:  # a worker or scheduler already gone has nothing left running
+            pass
+
+    th = threading.Thread(target=call, daemon=True, name="pkmbench-stop-runs")
+    th.start()
+    th.join(timeout)
 
 
 # -- checks of user choices ------------------------------------------------------
@@ -164,14 +332,21 @@ class DaskExecutor:
 def check_scheduler(address: str, timeout: float = 5.0) -> None:
     """Check that a Dask scheduler answers at ``address``, within about ``timeout`` seconds.
 
+    Only ``tcp://`` and ``tls://`` addresses are accepted; a ``tls://`` one needs the
+    client's certificates in Dask's configuration (``distributed.comm.tls.*``, which the
+    client then uses too). Called before anything is written, so that a bad address is
+    one line and exit status 2.
+
     Raises
     ------
     ConfigError
-        One line: the address is malformed, nothing listens there, or what listens
-        does not answer as a Dask scheduler.
+        One line: the address is malformed or of a scheme pkmbench does not support,
+        TLS is not configured, nothing listens there, or what listens does not answer as
+        a Dask scheduler.
     """
     try:
-        from distributed.comm.addressing import get_address_host_port, parse_address
+        from distributed.comm import get_address_host_port, parse_address
+        from distributed.security import Security
     except ImportError:
         raise ConfigError("--executor dask needs the dask extra: pip install 'pkmbench[dask]'") from None
     what = f"--scheduler {address!r}"
@@ -180,6 +355,20 @@ def check_scheduler(address: str, timeout: float = 5.0) -> None:
         host, port = get_address_host_port(address)
     except (ValueError, TypeError) as e:
         raise ConfigError(f"{what} is not a valid address ({e}); expected e.g. tcp://HOST:8786") from None
+    if scheme not in ("tcp", "tls"):
+        raise ConfigError(f"{what}: the {scheme}:// scheme is not supported; expected tcp://HOST:PORT "
+                          "or tls://HOST:PORT")
+    connection_args: dict[str, Any] = {}
+    if scheme == "tls":
+        try:
+            connection_args = Security().get_connection_args("client")
+        except Exception as e:  # unreadable certificate files, ...
+            raise ConfigError(f"{what}: Dask's TLS configuration is not usable "
+                              f"({type(e).__name__}: {_one_line(e)})") from None
+        if connection_args.get("ssl_context") is None:
+            raise ConfigError(f"{what}: a tls:// scheduler needs the client's TLS certificates in Dask's "
+                              "configuration (distributed.comm.tls.ca-file, .client.cert, .client.key); "
+                              "none are set")
     try:
         socket.create_connection((host, port), timeout=timeout).close()
     except ConnectionRefusedError:
@@ -190,13 +379,11 @@ def check_scheduler(address: str, timeout: float = 5.0) -> None:
         raise ConfigError(f"{what}: no answer within {timeout:g} s") from None
     except OSError as e:
         raise ConfigError(f"{what}: cannot connect ({e.strerror or e})") from None
-    if scheme != "tcp":  # tls needs the user's security settings: the port check must do
-        return
     result: dict[str, Any] = {}
 
     def probe() -> None:
         try:
-            result["reply"] = asyncio.run(_identity(address, timeout))
+            result["reply"] = asyncio.run(_identity(address, timeout, connection_args))
         except BaseException as e:  # noqa: BLE001 - reported below
             result["error"] = e
 
@@ -209,13 +396,12 @@ def check_scheduler(address: str, timeout: float = 5.0) -> None:
         raise ConfigError(f"{what} does not answer as a Dask scheduler within {timeout:g} s{kind}")
 
 
-async def _identity(address: str, timeout: float) -> Any:
+async def _identity(address: str, timeout: float, connection_args: dict[str, Any]) -> Any:
     from distributed.comm import connect
     from distributed.core import send_recv
 
-    comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+    comm = await asyncio.wait_for(connect(address, timeout=timeout, **connection_args), timeout)
     try:
         return await asyncio.wait_for(send_recv(comm, op="identity"), timeout)
     finally:
         comm.abort()
-
