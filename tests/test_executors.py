@@ -14,6 +14,8 @@ import sys
 import textwrap
 import threading
 import time
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -72,8 +74,42 @@ CONSTRAINED = {"scipy-slsqp", "scipy-trust-constr", "scipy-cobyqa", "scipy-cobyl
                "nlopt-ccsaq", "nlopt-cobyla", "nlopt-auglag", "nlopt-isres", "pycma-al"}
 
 
+@contextmanager
+def _port_taken(port):
+    """Hold ``port`` on every interface (if someone else holds it already, it is taken anyway)."""
+    s = socket.socket()
+    try:
+        s.bind(("", port))
+        s.listen()
+    except OSError:
+        pass
+    try:
+        yield
+    finally:
+        s.close()
+
+
 @pytest.mark.dask
-def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy):
+def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, capfd):
+    """Every built-in solver's record is the same in-process, isolated (one and two jobs) and on the
+    cluster pkmbench starts (two worker processes, each run forked from a freshly started launcher);
+    on a user's cluster with one two-thread worker (two launchers in one worker) a sample of the same
+    runs matches too, and pkmbench leaves that cluster running.
+
+    The threaded cluster gets a sample (toy-random's three runs and two crc-eai solvers) rather than
+    every solver: what it adds to the two-process cluster is the worker side (a launcher per worker
+    thread, the external-scheduler path), which is the same code whatever the solver; each solver's
+    own path (warmed in a fresh launcher, forked, its record shipped back) is the same under both
+    Dask configurations and is covered in full by the first. Saves two full warm-ups of every
+    solver backend and a second pass over all runs (about 5 s of this test's 19 s).
+
+    The cluster pkmbench starts prints nothing, from start to shutdown, even while port 8787 (Dask's
+    default dashboard port) is taken: no "Port 8787 is already in use" warning, no worker logs or
+    heartbeat tracebacks on stderr.
+
+    catches: a record that depends on the executor (a solver drawing on state of the process it is
+    forked from, a record altered in transit), a threaded worker whose runs share a launcher, an
+    external cluster closed by pkmbench, 0.2's port warning (its scheduler's HTTP server on 8787)."""
     from distributed import LocalCluster
 
     builtins = _builtin_solvers()
@@ -82,19 +118,28 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy):
     slow = "nevergrad-ngopt"
     specs = (_specs("crc-eai", [s for s in builtins if s != slow], 1, 240) + _specs("crc-eai", [slow], 1, 120)
              + _specs("toy-sphere", ["toy-random"], 3, 60))
+    sample = [s for s in specs if s.solver in ("toy-random", "paper-nms", "scipy-de")]
+    assert len(sample) == 5
     serial = _collect(SerialExecutor(), specs)
     results = {"isolated, 1 job": _collect(ProcessExecutor(1), specs),
-               "isolated, 2 jobs": _collect(ProcessExecutor(2), specs),
-               "dask, 2 worker processes": _collect(DaskExecutor(2), specs)}
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster:
+               "isolated, 2 jobs": _collect(ProcessExecutor(2), specs)}
+    capfd.readouterr()
+    with _port_taken(8787), warnings.catch_warnings(record=True) as warned:
+        warnings.simplefilter("always")
+        results["dask, 2 worker processes"] = _collect(DaskExecutor(2), specs)
+    # quiet from start to shutdown, also with Dask's default dashboard port taken (issue 20)
+    assert [str(w.message) for w in warned] == [] and capfd.readouterr().err == ""
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0",
+                      silence_logs=logging.CRITICAL) as cluster:
         results["dask, one 2-thread worker"] = _collect(DaskExecutor(1, scheduler=cluster.scheduler_address),
-                                                        specs)
+                                                        sample)
         assert len(cluster.scheduler.workers) == 1  # pkmbench left the user's cluster running
     assert _failures(serial) == [] and len(serial) == len(specs)
+    by_id = {r["run_id"]: r for r in serial}
     for name, recs in results.items():
         assert _failures(recs) == [], name
-        assert _strip(recs) == _strip(serial), name
+        assert _strip(recs) == _strip([by_id[r["run_id"]] for r in recs]), name
+        assert len(recs) == (len(sample) if name == "dask, one 2-thread worker" else len(specs)), name
 
 
 def test_specs_are_consumed_lazily(toy):

@@ -119,7 +119,7 @@ class DaskExecutor:
     cluster.
 
     No worker left. When the scheduler has had no worker for ``no_worker_wait`` seconds
-    while runs are pending, the benchmark stops with `WorkersGone` (one line; the runs
+    while runs are pending (all gone, or none ever connected), the benchmark stops with `WorkersGone` (one line; the runs
     stored so far are kept, and the same command resumes once workers are back). The
     runs in flight are not recorded as failed: the cluster, not the solver, failed.
 
@@ -184,7 +184,7 @@ class DaskExecutor:
                 else:
                     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
                         cluster = LocalCluster(n_workers=self.jobs, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, silence_logs=logging.CRITICAL,
+                                               dashboard_address=":0", silence_logs=logging.CRITICAL,
                                                scheduler_kwargs={"allowed_failures": 0})
                     client = Client(cluster)
                 try:
@@ -257,7 +257,11 @@ class DaskExecutor:
                                             f"({type(e).__name__}); not retried")
                     except Exception as e:  # a lost task, a cancellation, ...
                         rec = _failed(spec, f"dask task failed: {type(e).__name__}: {_one_line(e)}")
-                    submit()
+                    try:
+                        submit()
+                    except BaseException:  # Ctrl-C, a failing spec source: this record is stored first
+                        yield spec, rec
+                        raise
                     yield spec, rec
                 if grace is not None:
                     for fut, (spec, t0, started) in list(futures.items()):
@@ -276,7 +280,7 @@ class DaskExecutor:
                     elif time.monotonic() - no_worker_since >= self.no_worker_wait:
                         where = self.scheduler or "the local cluster"
                         raise WorkersGone(
-                            f"no Dask worker is left on {where} (none for {self.no_worker_wait:g} s); "
+                            f"no Dask worker has been connected to {where} for {self.no_worker_wait:g} s; "
                             f"{len(futures)} runs in flight are not stored; the stored runs are kept: "
                             "run the same command again to resume once workers are back")
         finally:
