@@ -92,16 +92,16 @@ def _port_taken(port):
 @pytest.mark.dask
 def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, capfd):
     """Every built-in solver's record is the same in-process, isolated (one and two jobs) and on the
-    cluster pkmbench starts (two worker processes, each run forked from a freshly started launcher);
-    on a user's cluster with one two-thread worker (two launchers in one worker) a sample of the same
-    runs matches too, and pkmbench leaves that cluster running.
+    cluster pkmbench starts (each run forked from a freshly started launcher on a worker process);
+    on a user's cluster with one two-thread worker (two launchers in one worker, two runs at once)
+    a sample of the same runs matches too, and pkmbench leaves that cluster running.
 
-    The threaded cluster gets a sample (toy-random's three runs and two crc-eai solvers) rather than
-    every solver: what it adds to the two-process cluster is the worker side (a launcher per worker
-    thread, the external-scheduler path), which is the same code whatever the solver; each solver's
-    own path (warmed in a fresh launcher, forked, its record shipped back) is the same under both
-    Dask configurations and is covered in full by the first. Saves two full warm-ups of every
-    solver backend and a second pass over all runs (about 5 s of this test's 19 s).
+    Each solver's own Dask path (warmed in a fresh launcher, forked, its record shipped back) is
+    the same on every cluster and is covered in full on pkmbench's cluster (one worker: a second
+    worker process adds two more start-ups and full warm-ups of every solver backend, and nothing a
+    solver could depend on: its run is a forked child either way). What the threaded user's cluster
+    adds (a launcher per worker thread, concurrent tasks, the external-scheduler path) is the same
+    code whatever the solver: it gets a sample (toy-random's three runs and two crc-eai solvers).
 
     The cluster pkmbench starts prints nothing, from start to shutdown, even while port 8787 (Dask's
     default dashboard port) is taken: no "Port 8787 is already in use" warning, no worker logs or
@@ -126,7 +126,7 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
     capfd.readouterr()
     with _port_taken(8787), warnings.catch_warnings(record=True) as warned:
         warnings.simplefilter("always")
-        results["dask, 2 worker processes"] = _collect(DaskExecutor(2), specs)
+        results["dask, pkmbench's cluster"] = _collect(DaskExecutor(1), specs)
     # quiet from start to shutdown, also with Dask's default dashboard port taken (issue 20)
     assert [str(w.message) for w in warned] == [] and capfd.readouterr().err == ""
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0",
@@ -140,6 +140,7 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
         assert _failures(recs) == [], name
         assert _strip(recs) == _strip([by_id[r["run_id"]] for r in recs]), name
         assert len(recs) == (len(sample) if name == "dask, one 2-thread worker" else len(specs)), name
+    assert len({r["run_id"] for r in results["dask, one 2-thread worker"]}) == len(sample)
 
 
 def test_specs_are_consumed_lazily(toy):

@@ -264,14 +264,21 @@ class DaskExecutor:
                         raise
                     yield spec, rec
                 if grace is not None:
-                    for fut, (spec, t0, started) in list(futures.items()):
-                        if time.monotonic() - t0 > grace:
-                            futures.pop(fut)
-                            victims.update(self._abandon(client, fut, futures))
-                            forget(started)
-                            submit()
-                            yield spec, _failed(spec, timeout_message(self.timeout), stop_reason="timeout",
-                                                wall_s=time.monotonic() - t0)
+                    for fut in list(futures):
+                        if fut not in futures or time.monotonic() - futures[fut][1] <= grace:
+                            continue
+                        spec, t0, started = futures.pop(fut)
+                        taken = self._abandon(client, fut, futures)
+                        victims.update(taken)
+                        # the runs the restart took down are not stuck: a fresh grace to come back lost
+                        now = time.monotonic()
+                        for other, (sp, _, st) in list(futures.items()):
+                            if sp.run_id in taken:
+                                futures[other] = (sp, now, st)
+                        forget(started)
+                        submit()
+                        yield spec, _failed(spec, timeout_message(self.timeout), stop_reason="timeout",
+                                            wall_s=now - t0)
                 if futures and not done:
                     if client.nthreads():
                         no_worker_since = None
