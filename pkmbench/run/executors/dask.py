@@ -190,9 +190,12 @@ class DaskExecutor:
                 try:
                     yield from self._drive(client, cluster, task, specs)
                 finally:  # the client first (no more requests), then the workers, then the scheduler
-                    client.close()
-                    if cluster is not None:
-                        cluster.close()
+                    for end in (client, cluster):
+                        try:
+                            if end is not None:
+                                end.close()
+                        except Exception:  # a scheduler already gone: nothing left to close
+                            pass
         finally:
             quiet.setLevel(old_level)
 
