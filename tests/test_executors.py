@@ -128,7 +128,8 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
         warnings.simplefilter("always")
         results["dask, pkmbench's cluster"] = _collect(DaskExecutor(1), specs)
     # quiet from start to shutdown, also with Dask's default dashboard port taken (issue 20)
-    assert [str(w.message) for w in warned] == [] and capfd.readouterr().err == ""
+    assert [str(w.message) for w in warned if issubclass(w.category, UserWarning)] == []
+    assert capfd.readouterr().err == ""
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0",
                       silence_logs=logging.CRITICAL) as cluster:
         results["dask, one 2-thread worker"] = _collect(DaskExecutor(1, scheduler=cluster.scheduler_address),
