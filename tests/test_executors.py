@@ -379,8 +379,8 @@ def test_dask_workers_warm_every_plugin_of_the_benchmark_before_its_runs(toy, tm
 
     log = tmp_path / "warm.log"
     monkeypatch.setenv("TOY_WARM_LOG", str(log))  # before the worker starts: it inherits it
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster:
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=logging.CRITICAL) as cluster:
         def run(solvers, batches, out):
             option = ["--option", f"toy-random.batch={batches}"] if batches else []
             code, _, err = invoke(capsys, "run", "--problem", "toy-sphere", "--solvers", solvers,
