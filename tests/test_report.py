@@ -299,3 +299,30 @@ def test_verdict_and_cd_title_with_two_solvers_name_the_wilcoxon_test():
     line3 = verdict([], {}, three)
     assert "A vs C" in line3 and "(Holm p < 0.05)" in line3  # 8 instances, A always first, C last
     assert "Nemenyi CD = " in cd_title(three)
+
+
+def test_runs_differing_only_below_the_finest_target_tie_in_the_report_tables(tmp_path, toy):
+    """catches: report statistics that compare final values exactly (issue 23: medians 0.970227
+    that differ in the 7th digit decide ranks): B ends 5e-7 and 9e-7 above A's 0.5 on every run,
+    below the finest target's width 1e-6 (f* = 0: absolute), so A and B tie. Exact comparison
+    gives A every rank 1-6 (mean 3.5 vs 9.5) and an exact Mann-Whitney p = 2/924 = 0.0022."""
+    store = ResultsStore(tmp_path / "res")
+    store.prepare({"command": "pkmbench run (test)"})
+    for k in range(6):
+        store.append(_rec2("A", k, 0.5))
+        store.append(_rec2("B", k, 0.5 + (5e-7 if k % 2 else 9e-7)))
+    write_report(tmp_path / "res", plots=False)
+    st = json.loads((tmp_path / "res" / "summary.json").read_text())["instances"]["toy-sphere"]["statistics"]
+    a, b = st["solvers"]["A"], st["solvers"]["B"]
+    assert a["mean_rank"] == b["mean_rank"] == 6.5  # all 12 values one tie: rank (1 + 12) / 2
+    other = b if a["verdict"] == "best" else a
+    assert other["p_holm"] == 1.0 and other["verdict"] == "not significantly different"
+    with open(tmp_path / "res" / "statistics.csv", newline="") as fh:
+        rows = {r["solver"]: r for r in csv.DictReader(fh)}
+    assert float(rows["A"]["mean rank"]) == float(rows["B"]["mean rank"]) == 6.5
+    assert {rows["A"]["vs best"], rows["B"]["vs best"]} == {"best", "n.s."}
+    # the same rule as the analysis (one function): compare_per_instance agrees
+    from pkmbench import analysis as an
+
+    comp = an.compare_per_instance(ResultsStore(tmp_path / "res").records(), best_known={"toy-sphere": 0.0})
+    assert {r["solver"]: r["mean_rank"] for r in comp["toy-sphere"]["rows"]} == {"A": 6.5, "B": 6.5}

@@ -40,7 +40,7 @@ __all__ = [
     "DEFAULT_DELTAS", "normalize", "as_records", "instance_name", "solver_labels",
     "hit_evaluations", "ert", "ert_interval", "fixed_budget", "fixed_budget_table",
     "a12", "a12_magnitude", "holm", "mannwhitney_p", "smallest_holm_p", "compare_to_best",
-    "compare_per_instance",
+    "compare_per_instance", "compare_finals",
     "instance_targets", "runtime_ecdf", "data_profiles", "rank_solvers",
     "FINEST_PRECISION", "WEIGHTINGS", "instance_families", "instance_weights", "weighting_note",
     "family_warning", "tie_tolerance", "snap_ties", "dimension_groups",
@@ -532,6 +532,23 @@ def compare_to_best(samples: Mapping[str, Sequence[float]], alpha: float = 0.05,
             "can_reject": can_reject, "note": note, "rows": rows}
 
 
+def compare_finals(samples: Mapping[str, Sequence[float]], f_star: float | None, alpha: float = 0.05,
+                   precision: float | None = FINEST_PRECISION) -> dict[str, Any]:
+    """The one tie rule of per-instance comparisons: :func:`compare_to_best` on final values
+    quantised at the finest target.
+
+    Values within :func:`tie_tolerance` ``(f_star, precision)`` of each other (the finest
+    target f* + precision |f*|; ``f_star`` the instance's `reference_value`) are made ties by
+    :func:`snap_ties` before ranks, the Mann-Whitney tests and A12, so two solvers whose runs
+    differ only below the finest target get equal mean ranks and p = 1. ``precision=None``
+    compares exactly. Both the analysis (:func:`compare_per_instance`) and the report's
+    per-instance statistics call this function; the cross-instance ranking
+    (:func:`rank_solvers`) applies the same :func:`tie_tolerance` to its per-instance scores.
+    """
+    tol = None if precision is None else tie_tolerance(f_star, precision)
+    return compare_to_best(samples, alpha, tolerance=tol)
+
+
 def compare_per_instance(records: Any, alpha: float = 0.05,
                          label: Callable[[dict[str, Any]], str] | None = None,
                          best_known: Mapping[str, float] | None = None,
@@ -546,12 +563,9 @@ def compare_per_instance(records: Any, alpha: float = 0.05,
     best_known = best_known or {}
     out = {}
     for inst, by_label in _grouped(records, label).items():
-        tol = None
-        if precision is not None:
-            ref = reference_value([r for rs in by_label.values() for r in rs], best_known.get(inst))
-            tol = tie_tolerance(ref.f, precision)
-        out[inst] = compare_to_best({lab: [_final(r) for r in runs] for lab, runs in by_label.items()},
-                                    alpha, tolerance=tol)
+        ref = reference_value([r for rs in by_label.values() for r in rs], best_known.get(inst))
+        out[inst] = compare_finals({lab: [_final(r) for r in runs] for lab, runs in by_label.items()},
+                                   ref.f, alpha, precision)
     return out
 
 

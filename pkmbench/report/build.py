@@ -366,13 +366,17 @@ def _target(rep: InstanceReport, target: float | None) -> tuple[float | None, st
 
 
 def instance_statistics(rep: InstanceReport, groups: Sequence[dict[str, Any]], target: float | None,
-                        alpha: float = 0.05) -> dict[str, Any]:
-    """Ranks, Holm-adjusted Mann-Whitney p and A12 against the best, ERT with a bootstrap interval."""
+                        alpha: float = 0.05, precision: float | None = None) -> dict[str, Any]:
+    """Ranks, Holm-adjusted Mann-Whitney p and A12 against the best, ERT with a bootstrap interval.
+
+    Final values within the finest target of each other are ties (`analysis.compare_finals`,
+    ``precision`` default its FINEST_PRECISION, the same rule as the analysis)."""
     from ..analysis import core as analysis
 
     tgt, source = _target(rep, target)
     samples = {g["label"]: stats.finals(g["runs"]) for g in groups}
-    comp = analysis.compare_to_best(samples, alpha=alpha)
+    comp = analysis.compare_finals(samples, rep.f_star, alpha,
+                                   analysis.FINEST_PRECISION if precision is None else precision)
     rows = {r["solver"]: r for r in comp["rows"]}
     best = comp["best"]
     if best is not None and not (len(samples[best]) >= 2 and np.isfinite(samples[best]).any()):
