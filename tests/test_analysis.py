@@ -469,3 +469,39 @@ def test_differences_below_the_finest_target_are_ties_in_ranks_and_tests():
                 fun=r["fun"] + (4e-6 if r["solver"] == "B" else 0)) for r in recs]
     assert an.rank_solvers(far)["mean_ranks"]["A"] == 1.0
     assert list(an.snap_ties([1.0, 1.0 + 5e-7, 1.0 + 1.5e-6, INF], 1e-6)) == [1.0, 1.0, 1.0 + 1.5e-6, INF]
+
+
+def test_a_stored_directory_with_families_in_its_manifest_is_ranked_by_family_without_plugins(tmp_path):
+    """catches: a family read from the suite registry or the plugin (issue 23: records carry no
+    family key): three problems px0, px1, px2 of one family X, and py of family Y, none of them
+    installed. With the manifest's families the ranks are family-weighted, A = (1 + 3) / 2 = 2;
+    taking each problem as its own family (the fallback) gives A (1 + 1 + 1 + 3) / 4 = 1.5.
+    Also catches a dimension lost when no run has a design and no plugin says it (py: d = 7)."""
+    from pkmbench.data.manifest import instance_facts
+    from pkmbench.data.store import ResultsStore
+    from pkmbench.report import write_report
+
+    recs = _two_family_records(3)
+    for r in recs:
+        if r["instance"].startswith("px"):
+            r["problem"] = "px" + r["instance"][-2]  # px0, px1, px2: three problems, one family
+        else:
+            r["x"] = None  # no design stored: the dimension only in the manifest
+    groups = [{"instance": i, "problem": p, "params": {}, "solver": s, "options": {}, "budget": 100,
+               "family": "Y" if i == "py" else "X", "dimension": 7 if i == "py" else 2}
+              for i, p, s in dict.fromkeys((r["instance"], r["problem"], r["solver"]) for r in recs)]
+    store = ResultsStore(tmp_path / "res")
+    store.prepare({"command": "pkmbench run (test)", "plan": {"groups": groups, "seeds": 3, "master_seed": 0}})
+    for r in recs:
+        store.append(r)
+    facts = instance_facts(store.manifest())
+    assert facts["py"] == {"family": "Y", "dimension": 7} and facts["px[copy=2]"]["family"] == "X"
+    fam = {i: f["family"] for i, f in facts.items()}
+    assert an.rank_solvers(store.records(), families=fam)["mean_ranks"] == {"A": 2.0, "B": 2.0, "C": 2.0}
+    assert an.rank_solvers(store.records())["mean_ranks"]["A"] == 1.5  # the wrong reading, without them
+    write_report(tmp_path / "res", plots=False)
+    suite = json.loads((tmp_path / "res" / "summary.json").read_text())["suite"]
+    assert suite["ranking"]["mean_ranks"] == {"A": 2.0, "B": 2.0, "C": 2.0}
+    assert suite["families"] == {"px[copy=0]": "X", "px[copy=1]": "X", "px[copy=2]": "X", "py": "Y"}
+    fams = (tmp_path / "res" / "families.csv").read_text().splitlines()
+    assert any(ln.startswith("Y,1,7,") for ln in fams) and any(ln.startswith("X,3,2,") for ln in fams)

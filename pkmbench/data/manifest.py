@@ -6,7 +6,7 @@ import json
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["PlanIndex", "planned_ids"]
+__all__ = ["PlanIndex", "planned_ids", "instance_facts", "INSTANCE_FACTS"]
 
 
 def _dump(obj: Any) -> str:
@@ -55,3 +55,55 @@ class PlanIndex:
 def planned_ids(description: dict[str, Any], records: Iterable[dict[str, Any]]) -> dict[str, str]:
     """Run id -> instance name of the ``records`` that a plan recorded in a manifest covers."""
     return PlanIndex(description).covered(records)
+
+
+#: What a manifest may store per instance so that a results directory is analysable without
+#: the plugins installed: the instance's problem ``family`` (cross-instance statistics weigh
+#: families equally), its ``dimension`` and the suite's tie ``precision`` (the finest target).
+INSTANCE_FACTS: tuple[str, ...] = ("family", "dimension", "precision")
+
+
+def _fact(key: str, value: Any) -> Any:
+    """A stored fact checked for its type, or None (a hand-edited manifest never breaks a report)."""
+    if key == "family":
+        return value if isinstance(value, str) and value else None
+    if key == "dimension":
+        return value if isinstance(value, int) and not isinstance(value, bool) and value > 0 else None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < 1
+    return float(value) if ok else None
+
+
+def instance_facts(manifest: Any) -> dict[str, dict[str, Any]]:
+    """Instance name -> the facts (`INSTANCE_FACTS`) a manifest stores about it.
+
+    Read from every invocation's plan, later invocations overriding earlier ones: a plan
+    group (see `PlanIndex`) may carry ``family``, ``dimension`` and ``precision``, a plan may
+    carry ``precision`` for all its instances, and a plan or the manifest itself may hold an
+    ``instances`` mapping (instance -> {fact: value}). Facts of the wrong type are ignored;
+    an instance without facts is absent. Nothing here needs a plugin or the suite registry.
+    """
+    out: dict[str, dict[str, Any]] = {}
+
+    def put(name: Any, src: Any, default_precision: Any = None) -> None:
+        if not isinstance(name, str) or not isinstance(src, dict):
+            return
+        facts = out.setdefault(name, {})
+        for key in INSTANCE_FACTS:
+            v = _fact(key, src.get(key, default_precision if key == "precision" else None))
+            if v is not None:
+                facts[key] = v
+
+    if not isinstance(manifest, dict):
+        return {}
+    blocks = [manifest] + [i.get("plan") for i in manifest.get("invocations", []) if isinstance(i, dict)]
+    for block in blocks:
+        if not isinstance(block, dict):
+            continue
+        for g in block.get("groups", []) if isinstance(block.get("groups"), list) else []:
+            if isinstance(g, dict):
+                put(g.get("instance"), g, block.get("precision"))
+        inst = block.get("instances")
+        if isinstance(inst, dict):
+            for name, src in inst.items():
+                put(name, src, block.get("precision"))
+    return {k: v for k, v in out.items() if v}

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import summary as stats
-from ..data.manifest import planned_ids
+from ..data.manifest import instance_facts, planned_ids
 from ..data.schema import BEATEN_RTOL, ReferenceValue, json_safe, normalize as normalize_record, reference_value, slug, value_text
 from ..errors import ConfigError
 from ..plugin.registry import get_problem
@@ -527,7 +527,13 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
         if ref is not None and ref.beaten:
             warnings.append(f"WARNING: on {rep.name} a run beat the declared best-known value by more "
                             f"than {BEATEN_RTOL:g} relative: {ref.note}.")
-    family_of = {rep.name: (families or {}).get(rep.name) or rep.problem_name for rep in reps}
+    facts = instance_facts(manifest)  # family, dimension, precision as stored: no plugin needed
+    for rep in reps:
+        rep.dim = rep.dim or facts.get(rep.name, {}).get("dimension", 0)
+    family_of = {rep.name: (families or {}).get(rep.name) or facts.get(rep.name, {}).get("family")
+                 or rep.problem_name for rep in reps}
+    precisions = {facts.get(rep.name, {}).get("precision") for rep in reps}
+    precision = precisions.pop() if len(precisions) == 1 else None  # a suite's own, else the default
     if multi:
         fw = _an.family_warning(family_of)
         if fw:
@@ -543,7 +549,7 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
         tables: dict[str, Table] = {"summary": summary_table(rep, rows, ctx)}
         fb = fixed_budget(groups)
         tables["fixed-budget"] = fixed_budget_table(rep, fb)
-        st = instance_statistics(rep, groups, target)
+        st = instance_statistics(rep, groups, target, precision=facts.get(rep.name, {}).get("precision"))
         tables["statistics"] = stats_table(rep, st)
         ref = reference_comparison(rep, rows)
         if ref is not None:
@@ -594,7 +600,8 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
     suite_part: dict[str, Any] | None = None
     if multi:
         suite_part = _suite_analysis(reps, out, styles if plots else None, plots, target,
-                                     family_of=family_of, weighting=weighting, inst_stats=inst_stats)
+                                     family_of=family_of, weighting=weighting, inst_stats=inst_stats,
+                                     precision=precision)
         summary["suite"] = suite_part["summary"]
         for name, t in suite_part["tables"].items():
             _write_table(out, name, t, None)
@@ -739,7 +746,8 @@ def _write_table(d: Path, name: str, t: Table, rep: InstanceReport | None) -> No
 def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plots: bool,
                     target: float | None, *, family_of: Mapping[str, str] | None = None,
                     weighting: str = "family",
-                    inst_stats: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+                    inst_stats: Mapping[str, Mapping[str, Any]] | None = None,
+                    precision: float | None = None) -> dict[str, Any]:
     """Runtime ECDF, data profiles, ERT per target and the ranking across instances; per family
     ERT and success against the dimension; the ECDF per dimension group."""
     from ..analysis import core as analysis
@@ -749,7 +757,8 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
     family_of = dict(family_of or {rep.name: rep.problem_name for rep in reps})
     ecdf = analysis.runtime_ecdf(records, best_known=fstar, families=family_of, weighting=weighting)
     prof = analysis.data_profiles(records, best_known=fstar, families=family_of, weight=weighting)
-    rank = analysis.rank_solvers(records, families=family_of, weighting=weighting, best_known=fstar)
+    rank = analysis.rank_solvers(records, families=family_of, weighting=weighting, best_known=fstar,
+                                 precision=analysis.FINEST_PRECISION if precision is None else precision)
     wnote = rank.get("weighting_note") or analysis.weighting_note(weighting, family_of)
     beaten = [rep.reference_value.note for rep in reps
               if rep.reference_value is not None and rep.reference_value.beaten]
