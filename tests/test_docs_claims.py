@@ -166,3 +166,19 @@ def test_number_outside_generated_blocks_in_a_result_section_fails(tmp_path):
     readme.write_text(text.replace(anchor, anchor + "The run took 7.5 min on `pkm-0.2 --seeds 5`.\n\n"))
     got = [p for p in dc.run(root) if "result section" in p]
     assert len(got) == 1 and "'7.5'" in got[0], got
+
+
+def test_readme_lists_every_command_and_says_what_ci_installs():
+    """catches (issue 23 point 6, both true of 0.2): a README command list that omits a command
+    of the CLI (`pkmbench sweep` was missing), and a test command that does not say `.ci/run`
+    also installs pdflatex and Chromium (without them the LaTeX and browser tests skip)."""
+    from pkmbench.cli.main import cli
+
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split("## What it does", 1)[1].split("```text", 1)[1].split("```", 1)[0]
+    listed = {m.group(1) for m in re.finditer(r"^pkmbench ([a-z-]+)", block, re.M)}
+    assert listed == set(cli.commands), sorted(set(cli.commands) ^ listed)
+    test_par = readme.split("Install and run the tests", 1)[1].split("```", 1)[0]
+    assert ".ci/run" in test_par and "pdflatex" in test_par and "Chromium" in test_par
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "texlive-latex-base" in ci and "chromium" in ci  # what the README says is what it does
