@@ -154,11 +154,14 @@ def extract(name: str, directory: Path, meta: Mapping[str, str] | None = None,
     # 1e-6 |f*| of each other are equal for the ranks, the tests and A12
     tests = analysis.compare_per_instance(records, alpha=ALPHA, label=lambda r: r["label"],
                                           best_known=fstar)
+    untied = analysis.compare_per_instance(records, alpha=ALPHA, label=lambda r: r["label"],
+                                           best_known=fstar, precision=None)
     instances: dict[str, Any] = {}
     for inst, d in summary["instances"].items():
         st = d["statistics"]
         comp = tests[inst]
         crow = {r["solver"]: r for r in comp["rows"]}
+        urow = {r["solver"]: r for r in untied[inst]["rows"]}
         solvers = {}
         for lab, row in d["solvers"].items():
             runs = by_inst[inst][lab]
@@ -172,7 +175,7 @@ def extract(name: str, directory: Path, meta: Mapping[str, str] | None = None,
                 "f_at_10pct": fb[1][0], "success": s["success_rate"], "successes": s["successes"],
                 # summary.json stores inf as null: no success means an infinite ERT
                 "ert": s["ert"] if s["ert"] is not None or s["successes"] else math.inf,
-                "p_holm": crow[lab]["p_holm"], "p_holm_untied": s["p_holm"], "a12": crow[lab]["a12"], "verdict": crow[lab]["verdict"],
+                "p_holm": crow[lab]["p_holm"], "p_holm_untied": urow[lab]["p_holm"], "a12": crow[lab]["a12"], "verdict": crow[lab]["verdict"],
                 "mean_rank": crow[lab]["mean_rank"], "hits": hits, "time_s": row["total_time_s"],
                 "finals": sorted(final_value(r) for r in runs),
             }
@@ -473,7 +476,7 @@ def view_solved(data: Mapping[str, Any], delta: str = "0.001", **_: str) -> str:
             + "\n".join(lines))
 
 
-def view_trap(data: Mapping[str, Any], instance: str = "", value: str = "", **_: str) -> str:
+def view_trap(data: Mapping[str, Any], instance: str = "", value: str = "", what: str = "trap", **_: str) -> str:
     """How many runs of each solver end within 1e-6 relative of a given value (a trap) on an instance."""
     d = data["instances"][instance]
     v = float(value)
@@ -484,7 +487,7 @@ def view_trap(data: Mapping[str, Any], instance: str = "", value: str = "", **_:
         fin = [_num(x) for x in d["solvers"][lab]["finals"]]
         k = sum(1 for x in fin if abs(x - v) <= 1e-6 * abs(v))
         parts.append(f"{lab} {k} of {len(fin)}")
-    return (f"Runs on {instance} that end at the trap value {value} (within 1e-6 relative): "
+    return (f"Runs on {instance} that end at the {what} value {value} (within 1e-6 relative): "
             + ", ".join(parts) + f"; f* = {f6(d['f_star'])} ({d['f_star_source']}).")
 
 
@@ -542,8 +545,8 @@ def view_reading(data: Mapping[str, Any], **_: str) -> str:
     if flips:
         text += ("The verdict depends on the ties for "
                  + ", ".join(f"{s} (Holm p = {pfmt(sv[s]['p_holm'])} with final values within "
-                             f"{d['tie_precision']:g} |f*| counted as ties, {pfmt(sv[s]['p_holm_untied'])} "
-                             f"compared exactly, as the report's statistics table still does)" for s in flips)
+                             f"{d['tie_precision']:g} |f*| counted as ties, as the report counts them; "
+                             f"{pfmt(sv[s]['p_holm_untied'])} compared exactly)" for s in flips)
                  + ". ")
     short = [s for s in order(data, inst) if _num(sv[s]["nfev"]) < 0.5 * max(_num(v["nfev"]) for v in sv.values())]
     if short:
@@ -552,10 +555,86 @@ def view_reading(data: Mapping[str, Any], **_: str) -> str:
     return text.strip()
 
 
+def _inst(data: Mapping[str, Any], instance: str = "") -> tuple[str, Mapping[str, Any]]:
+    inst = instance or only_instance(data)
+    if inst not in data["instances"]:
+        raise ClaimError(f"no instance {inst!r} in the data")
+    return inst, data["instances"][inst]
+
+
+def _hits_text(sv: Mapping[str, Any], delta: str = "0.001") -> str:
+    return f"{sv['hits'][delta]} of {sv['runs']} runs within f* + {float(delta):g} |f*|"
+
+
+def view_pair(data: Mapping[str, Any], a: str = "", b: str = "", instance: str = "", **_: str) -> str:
+    """Two solvers on one instance: medians, runs reaching the target, and the Holm-adjusted p of
+    the one that is not the reference against the reference (the lowest mean rank)."""
+    inst, d = _inst(data, instance)
+    sa, sb = _solver_on(data, inst, a), _solver_on(data, inst, b)
+    text = (f"On {inst}, {a} ends at a median of {f6(sa['median'])} ({_hits_text(sa)}; "
+            f"{intfmt(sa['nfev'])} evaluations per run) and {b} at {f6(sb['median'])} ({_hits_text(sb)}; "
+            f"{intfmt(sb['nfev'])}); ")
+    ref, other = (a, b) if d["best"] == a else (b, a) if d["best"] == b else (None, None)
+    if ref is None:
+        return text + f"neither has the lowest mean rank ({d['best']} has)."
+    p = _solver_on(data, inst, other)["p_holm"]
+    if p is None:
+        return text + f"{other} was not tested against {ref}."
+    word = "significantly worse than" if _num(p) < data["alpha"] else "not significantly different from"
+    return (text + f"{other} is {word} {ref} (two-sided Mann-Whitney U, Holm-adjusted over "
+            f"{d['m']} comparisons: p = {pfmt(p)}, alpha = {data['alpha']:g}).")
+
+
+def view_solvers(data: Mapping[str, Any], solvers: str = "", instance: str = "", **_: str) -> str:
+    """Some solvers on one instance: evaluations, best / median / worst final value, runs reaching
+    the report's target, run time."""
+    inst, d = _inst(data, instance)
+    rows = []
+    for lab in solvers.split(","):
+        sv = _solver_on(data, inst, lab)
+        rows.append([lab, intfmt(sv["nfev"]), f6(sv["best"]), f6(sv["median"]), f6(sv["worst"]),
+                     f"{sv['hits']['0.001']}/{sv['runs']}", f"{_num(sv['time_s']):.1f}"])
+    return (f"On {inst} (f* = {f6(d['f_star'])}), each solver with the same budget (nfev/run: what it used; "
+            f"a solver may stop earlier by its own termination):\n\n"
+            + table(["solver", "nfev/run", "best", "median", "worst", "runs within f* + 0.001 |f*|",
+                     "run time, s (sum)"], rows, "lrrrrrr"))
+
+
+def view_gaps(data: Mapping[str, Any], solver: str = "", instance: str = "", **_: str) -> str:
+    """One solver on one instance: how close its runs end to f* (relative gaps) and how many
+    reach each target precision."""
+    inst, d = _inst(data, instance)
+    sv = _solver_on(data, inst, solver)
+    f = _num(d["f_star"])
+    gaps = sorted((_num(x) - f) / abs(f) for x in sv["finals"])
+    med = gaps[len(gaps) // 2] if len(gaps) % 2 else 0.5 * (gaps[len(gaps) // 2 - 1] + gaps[len(gaps) // 2])
+    hits = ", ".join(f"{sv['hits'][k]} at {float(k):g}" for k in sv["hits"])
+    return (f"{solver} on {inst} at {intfmt(sv['nfev'])} evaluations per run, {sv['runs']} runs: relative gap "
+            f"(f - f*) / f* from {gaps[0]:.2g} to {gaps[-1]:.2g}, median {med:.2g} (f* = {f6(d['f_star'])}, "
+            f"{d['f_star_source']}); runs within f* + delta |f*|: {hits}.")
+
+
+def view_ert(data: Mapping[str, Any], solvers: str = "", instance: str = "", **_: str) -> str:
+    """Runs reaching f* + 1e-3 |f*| and the ERT to it, for some solvers on one instance."""
+    inst, d = _inst(data, instance)
+    parts = []
+    for lab in solvers.split(","):
+        sv = _solver_on(data, inst, lab)
+        parts.append(f"{lab} {_hits_text(sv)}, ERT {intfmt(sv['ert'])} evaluations")
+    return f"On {inst} at the default budget: " + "; ".join(parts) + "."
+
+
+def view_grid(data: Mapping[str, Any], **_: str) -> str:
+    """A sweep's table of best designs per parameter value (the report's grid table)."""
+    g = data["grid"]
+    return table(g["columns"], g["rows"], "l" + "r" * (len(g["columns"]) - 1))
+
+
 VIEWS: dict[str, Callable[..., str]] = {
     "run": view_run, "ranking": view_ranking, "test": view_test, "instances": view_instances,
     "families": view_families, "dimensions": view_dimensions, "first-choice": view_first_choice,
     "solved": view_solved, "verdict": view_verdict, "trap": view_trap, "table": view_table, "reading": view_reading,
+    "pair": view_pair, "solvers": view_solvers, "gaps": view_gaps, "ert": view_ert, "grid": view_grid,
 }
 
 # --------------------------------------------------------------------------- claims
@@ -650,7 +729,6 @@ TRIGGERS = [re.compile(r"\bsignificant(ly)?\b", re.I),
 #: (file, regex) of non-result uses of the trigger words, each with its reason.
 ALLOW = [
     (r".*", r"significant\s+(digits|figures)"),            # number formatting, not a result
-    (r"docs/orthoglide-cube\.md", r"all 20 runs are within 1e-6 of L\*"),  # owned elsewhere; see report
     (r"docs/planar-3rpr-spec\.md", r"All 6 runs \(best1bin"),  # how a spec value was found
     (r"docs/performance\.md", r"acceptance run of all 11 solvers"),  # what a test does
     (r"docs/delta-cyl\.md", r"started from all 16\s+runs"),  # how f* was certified, not a benchmark
@@ -660,6 +738,8 @@ RESULT_SECTIONS = [
     ("README.md", "## Benchmarking a suite"),
     ("README.md", "## Equal budgets: crc-eai, every solver"),
     ("docs/suite-results.md", None),
+    ("docs/crc-eai.md", "## Equal budgets (pkmbench 0.2)"),
+    ("docs/orthoglide-cube.md", "## Measured: the suite's solvers at the default budget"),
 ]
 
 
@@ -802,7 +882,7 @@ def number_lint(text: str, where: str) -> list[str]:
         for line, par in _paragraphs(sec):
             body = _strip(par)
             body = re.sub(r"\b[A-Za-z][\w.-]*\d[\w.-]*", " ", body)  # identifiers: pkm-0.2, crc-eai-arc-w0.6
-            body = re.sub(r"^#+ .*$", " ", body, flags=re.M) if False else body
+            body = re.sub(r"^#+ .*$", " ", body, flags=re.M)  # headings name things ("pkmbench 0.2")
             m = NUMBER_RE.search(body)
             if m:
                 problems.append(f"{where}:{base + line}: the number {m.group(0)!r} in a result section "
