@@ -1,8 +1,10 @@
 """Benchmark results in README.md and docs/ come from stored results, and CI checks that they do.
 
     python benchmarks/docs_claims.py --extract NAME DIR [--meta KEY=VALUE ...]
+    python benchmarks/docs_claims.py --extract-grid NAME DIR [--meta KEY=VALUE ...]
     python benchmarks/docs_claims.py --write
     python benchmarks/docs_claims.py --check
+    python benchmarks/docs_claims.py --measure NAME [--tail N] -- python benchmarks/SCRIPT.py ARGS
 
 * ``--extract NAME DIR``: reads a results directory (``pkmbench report DIR`` first when its
   ``summary.json`` is missing or older than the runs) and writes ``docs/data/NAME.json``: the
@@ -10,6 +12,10 @@
   and ``pkmbench.analysis``). ``--meta KEY=VALUE`` adds how the data were measured (the command's
   wall time, the machine load) to its ``measured`` part; the CPU, Python and package versions
   come from the directory's manifest.
+* ``--measure NAME -- CMD``: runs a benchmark script and writes ``docs/data/NAME.json``: what it
+  printed, its wall time, the machine (CPU, cores, Python, package versions), the date and the load
+  average at its start, at its end and sampled every 10 s; the ``output`` view renders it, so every
+  timing in docs/performance.md says what it was measured on.
 * ``--write``: rewrites every generated block of the docs from the committed data.
 * ``--check``: exits 1, naming each problem, when
 
@@ -221,6 +227,109 @@ def extract(name: str, directory: Path, meta: Mapping[str, str] | None = None,
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(_round(out), indent=1, sort_keys=False) + "\n")
     print(f"{path.relative_to(root)}  <-  {directory} ({path.stat().st_size} bytes)")
+    return path
+
+
+def extract_grid(name: str, directory: Path, meta: Mapping[str, Any] | None = None, root: Path = ROOT) -> Path:
+    """Write ``docs/data/NAME.json`` from a sweep's results directory: its grid table (``grid.csv``,
+    written by ``pkmbench sweep``'s report: the best design per parameter value), rounded for reading
+    (designs and diagnostics to 4 decimals, f to 6), with the command, machine and load."""
+    import csv
+
+    from pkmbench.data.store import ResultsStore
+
+    directory = Path(directory)
+    with open(directory / "grid.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    columns, body = rows[0], rows[1:]
+
+    def cell(col: str, v: str) -> str:
+        try:
+            x = float(v)
+        except ValueError:
+            return v
+        return f"{x:.6f}" if col == "f" else f"{x:.4f}" if col != columns[1] else f"{x:.2f}"
+
+    manifest = ResultsStore(directory).manifest()
+    cmds = [i.get("command") or "" for i in manifest.get("invocations", []) if isinstance(i, dict)]
+    cmd = re.sub(r"\s+--out\s+\S+", "", cmds[-1]) if cmds else None
+    out = {"name": name, "format": 1, "kind": "grid", "source": str(directory), "command": cmd,
+           "measured": {"cpu": manifest.get("cpu"), "cpu_count": manifest.get("cpu_count"),
+                        "python": manifest.get("python"), **dict(meta or {})},
+           "grid": {"columns": columns, "rows": [[cell(c, v) for c, v in zip(columns, r)] for r in body]}}
+    path = root / "docs" / "data" / f"{name}.json"
+    path.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"{path.relative_to(root)}  <-  {directory}/grid.csv ({len(body)} rows)")
+    return path
+
+
+# --------------------------------------------------------------------------- timings
+
+def _loadavg() -> str:
+    try:
+        return ", ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "?"
+
+
+def _machine_facts() -> dict[str, Any]:
+    import os
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    pk = {}
+    for mod in ("pkmbench", "numpy", "numba", "scipy", "nevergrad"):
+        try:
+            from importlib.metadata import version
+
+            pk[mod] = version(mod)
+        except Exception:
+            pass
+    return {"cpu": cpu, "cpu_count": os.cpu_count(), "python": platform.python_version(), "packages": pk}
+
+
+def measure(name: str, cmd: list[str], root: Path = ROOT, tail: int = 0, note: str = "") -> Path:
+    """Run ``cmd`` (a benchmark script), sampling the load every 10 s; write ``docs/data/NAME.json``
+    with its printed output (the last ``tail`` lines when given), its wall time, the machine and the
+    load at the start, at the end and its mean: timings in the docs carry what they were measured on."""
+    import threading
+    import time
+    from datetime import datetime, timezone
+
+    samples: list[float] = []
+    stop = threading.Event()
+
+    def sample() -> None:
+        while not stop.wait(10.0):
+            samples.append(float(_loadavg().split(",")[0]))
+
+    start_load, started = _loadavg(), datetime.now(timezone.utc)
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=root)
+    wall = time.perf_counter() - t
+    stop.set()
+    lines = proc.stdout.rstrip("\n").splitlines()
+    out = {"name": name, "format": 1, "kind": "timing", "command": " ".join(cmd).replace(sys.executable, "python"),
+           "exit_code": proc.returncode,
+           "measured": {**_machine_facts(), "date": started.isoformat(timespec="minutes"), "wall_s": round(wall, 1),
+                        "load_start": start_load, "load_end": _loadavg(),
+                        "load_mean": round(sum(samples) / len(samples), 1) if samples else None,
+                        **({"note": note} if note else {})},
+           "output": lines[-tail:] if tail else lines}
+    path = root / "docs" / "data" / f"{name}.json"
+    path.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"{path.relative_to(root)}  <-  {out['command']} (exit {proc.returncode}, {wall:.0f} s)")
+    if proc.returncode:
+        print(proc.stderr[-3000:], file=sys.stderr)
     return path
 
 
@@ -624,10 +733,30 @@ def view_ert(data: Mapping[str, Any], solvers: str = "", instance: str = "", **_
     return f"On {inst} at the default budget: " + "; ".join(parts) + "."
 
 
+def view_output(data: Mapping[str, Any], **_: str) -> str:
+    """A benchmark script's printed output, with the command, the machine, the date and the load."""
+    m = data["measured"]
+    pk = ", ".join(f"{k} {v}" for k, v in m.get("packages", {}).items())
+    mean = f", mean 1-minute load {m['load_mean']:.1f} over the run" if m.get("load_mean") is not None else ""
+    head = (f"`{data['command']}` on {m['date']} (UTC), {m['cpu_count']} cores of an {m['cpu']}, Python "
+            f"{m['python']}, {pk}; it took {duration(m['wall_s'])}; load average (1, 5, 15 min) "
+            f"{m['load_start']} at the start and {m['load_end']} at the end{mean}."
+            + (f" {m['note']}" if m.get("note") else "")
+            + ("" if not data.get("exit_code") else f" It exited with code {data['exit_code']}."))
+    return head + "\n\n```text\n" + "\n".join(data["output"]) + "\n```"
+
+
 def view_grid(data: Mapping[str, Any], **_: str) -> str:
     """A sweep's table of best designs per parameter value (the report's grid table)."""
     g = data["grid"]
-    return table(g["columns"], g["rows"], "l" + "r" * (len(g["columns"]) - 1))
+    m = data["measured"]
+    head = f"`{data['command']}`, the best design per value (the report's grid table)"
+    if m.get("wall_s"):
+        head += (f"; it took {duration(m['wall_s'])} on {m.get('cpu_count')} cores of an {m.get('cpu')}, load "
+                 f"average (1, 5, 15 min) {m.get('load_start', '?')} at the start and {m.get('load_end', '?')} "
+                 f"at the end")
+    head += "." + (f" {m['note']}" if m.get("note") else "")
+    return head + "\n\n" + table(g["columns"], g["rows"], "l" + "r" * (len(g["columns"]) - 1))
 
 
 VIEWS: dict[str, Callable[..., str]] = {
@@ -635,6 +764,7 @@ VIEWS: dict[str, Callable[..., str]] = {
     "families": view_families, "dimensions": view_dimensions, "first-choice": view_first_choice,
     "solved": view_solved, "verdict": view_verdict, "trap": view_trap, "table": view_table, "reading": view_reading,
     "pair": view_pair, "solvers": view_solvers, "gaps": view_gaps, "ert": view_ert, "grid": view_grid,
+    "output": view_output,
 }
 
 # --------------------------------------------------------------------------- claims
@@ -740,6 +870,11 @@ RESULT_SECTIONS = [
     ("docs/suite-results.md", None),
     ("docs/crc-eai.md", "## Equal budgets (pkmbench 0.2)"),
     ("docs/orthoglide-cube.md", "## Measured: the suite's solvers at the default budget"),
+    # timings: each one a script's stored output with its machine and load (--measure)
+    ("docs/performance.md", "## Objectives: compiled kernels (`python benchmarks/speed.py`)"),
+    ("docs/performance.md", "## Solver adapters (`python benchmarks/adapters.py`)"),
+    ("docs/performance.md", "## The paper benchmark and `--jobs 2` (`python benchmarks/harness.py`)"),
+    ("docs/performance.md", "## The test suite"),
 ]
 
 
@@ -914,16 +1049,32 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--check", action="store_true")
     g.add_argument("--write", action="store_true")
     g.add_argument("--extract", nargs=2, metavar=("NAME", "DIR"))
+    g.add_argument("--extract-grid", nargs=2, metavar=("NAME", "DIR"),
+                   help="a sweep's grid table (DIR/grid.csv) as docs/data/NAME.json")
+    g.add_argument("--measure", metavar="NAME", help="run the command after -- and store its output, "
+                   "time, machine and load as docs/data/NAME.json")
+    ap.add_argument("--tail", type=int, default=0, help="with --measure: keep the last N lines of the output")
+    ap.add_argument("--note", default="", help="with --measure: a sentence on how it was measured")
+    ap.add_argument("cmd", nargs="*", help=argparse.SUPPRESS)
     ap.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--all", action="store_true", help="with --extract: every stored run, not only the "
                     "last run command's")
     ap.add_argument("--root", type=Path, default=ROOT, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.measure:
+        if not args.cmd:
+            ap.error("--measure NAME needs the command after --")
+        cmd = [sys.executable if args.cmd[0] == "python" else args.cmd[0], *args.cmd[1:]]
+        measure(args.measure, cmd, args.root, tail=args.tail, note=args.note)
+        return 0
+    meta = {}
+    for kv in args.meta:
+        k, _, v = kv.partition("=")
+        meta[k] = float(v) if re.fullmatch(r"[\d.]+", v) else v
+    if args.extract_grid:
+        extract_grid(args.extract_grid[0], Path(args.extract_grid[1]), meta, args.root)
+        return 0
     if args.extract:
-        meta = {}
-        for kv in args.meta:
-            k, _, v = kv.partition("=")
-            meta[k] = float(v) if re.fullmatch(r"[\d.]+", v) else v
         extract(args.extract[0], Path(args.extract[1]), meta, args.root, every_run=args.all)
         return 0
     problems = run(args.root, write=args.write)

@@ -80,7 +80,9 @@ def test_committed_data_are_small_and_say_how_they_were_measured():
     assert sum(p.stat().st_size for p in files) < 1_000_000
     for p in files:
         d = json.loads(p.read_text())
-        assert d["command"].startswith("pkmbench run ")
+        kind = d.get("kind", "results")
+        assert d["command"].startswith({"results": "pkmbench run ", "grid": "pkmbench sweep ",
+                                        "timing": "python "}[kind]), (p.name, d["command"])
         m = d["measured"]
         assert m["cpu"] and m["cpu_count"] >= 1 and m["wall_s"] > 0
         assert re.fullmatch(r"[\d.]+, [\d.]+, [\d.]+", m["load_start"]), m
@@ -182,3 +184,24 @@ def test_readme_lists_every_command_and_says_what_ci_installs():
     assert ".ci/run" in test_par and "pdflatex" in test_par and "Chromium" in test_par
     ci = (ROOT / ".ci" / "run").read_text()
     assert "texlive-latex-base" in ci and "chromium" in ci  # what the README says is what it does
+
+
+def test_a_timing_is_a_scripts_stored_output_with_machine_and_load(tmp_path):
+    """catches (issue 23 point 6: docs/performance.md said 1.9 s for a run that took 48.6 s): a
+    hand-typed time in a timing section of docs/performance.md, and a measured block that does not
+    say its machine and load. ``--measure`` runs a command (here a one-line Python print, no
+    benchmark), stores its output with the load average, and the ``output`` view renders both."""
+    root = _tree(tmp_path)
+    dc.measure("perf-planted", [sys.executable, "-c", "print('evaluate 1.23 us/design')"], root)
+    d = json.loads((root / "docs" / "data" / "perf-planted.json").read_text())
+    assert d["output"] == ["evaluate 1.23 us/design"] and d["exit_code"] == 0
+    assert re.fullmatch(r"[\d.]+, [\d.]+, [\d.]+", d["measured"]["load_start"])
+    block = dc.render("perf-planted output", dc.load_data(root))
+    assert "load average (1, 5, 15 min) " + d["measured"]["load_start"] in block
+    assert d["measured"]["cpu"] in block and "```text\nevaluate 1.23 us/design\n```" in block
+    perf = root / "docs" / "performance.md"
+    text = perf.read_text()
+    anchor = "## Solver adapters (`python benchmarks/adapters.py`)\n\n"
+    perf.write_text(text.replace(anchor, anchor + "A nevergrad-cma run takes 1.9 s.\n\n"))
+    got = [p for p in dc.run(root) if "result section" in p]
+    assert len(got) == 1 and got[0].startswith("docs/performance.md:") and "'1.9'" in got[0], got

@@ -263,6 +263,7 @@ def test_a_run_beating_the_best_known_value_is_warned_at_the_top_and_in_captions
     assert "-0.001" in top[2] and text.splitlines()[1].startswith("WARNING: on toy-sphere")
     html = (tmp_path / "res" / "report.html").read_text()
     assert html.index("class='warning'") < html.index("<nav")  # at the top, before the contents
+    assert html.index("<p class='verdict'><strong>Verdict on toy-sphere: A is best") < html.index("class='warning'")
     summary = json.loads((tmp_path / "res" / "summary.json").read_text())
     st = summary["instances"]["toy-sphere"]["statistics"]
     assert summary["instances"]["toy-sphere"]["f_star"] == -1e-3  # the better value is used
