@@ -55,17 +55,23 @@ def main() -> None:
     ap.add_argument("--crc-eai", dest="crc", type=Path)
     ap.add_argument("--sweep", type=Path)
     ap.add_argument("--no-studies", action="store_true", help="skip the delta-cyl and orthoglide-cube studies")
+    ap.add_argument("--no-report", action="store_true",
+                    help="copy the directories' figures as they are (their reports were just written by "
+                         "the current version, e.g. by the run command's --html), without re-rendering")
     args = ap.parse_args()
     if args.suite:
-        pkmbench("report", str(args.suite), "--html")
+        if not args.no_report:
+            pkmbench("report", str(args.suite), "--html")
         for stem in ("ecdf", "scaling", "ecdf-dimensions"):
             copy(args.suite / f"{stem}.png", f"pkm-{stem}.png")
     if args.suite02:
-        pkmbench("report", str(args.suite02))
+        if not args.no_report:
+            pkmbench("report", str(args.suite02))
         for stem in ("ecdf", "data-profiles", "cd-diagram"):
             copy(args.suite02 / f"{stem}.png", f"pkm-0.2-{stem}.png")
     if args.crc:
-        pkmbench("report", str(args.crc))
+        if not args.no_report:
+            pkmbench("report", str(args.crc))
         for stem in ("convergence", "distribution"):
             copy(args.crc / f"{stem}.png", f"crc-eai-{stem}.png")
     if args.sweep:
