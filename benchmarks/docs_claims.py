@@ -860,7 +860,6 @@ TRIGGERS = [re.compile(r"\bsignificant(ly)?\b", re.I),
 ALLOW = [
     (r".*", r"significant\s+(digits|figures)"),            # number formatting, not a result
     (r"docs/planar-3rpr-spec\.md", r"All 6 runs \(best1bin"),  # how a spec value was found
-    (r"docs/performance\.md", r"acceptance run of all 11 solvers"),  # what a test does
     (r"docs/delta-cyl\.md", r"started from all 16\s+runs"),  # how f* was certified, not a benchmark
 ]
 #: Sections whose every number must come from a generated block: (file, heading or None = whole file).
