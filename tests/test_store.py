@@ -273,3 +273,137 @@ def test_an_unwritable_directory_is_one_config_error(tmp_path):
     with pytest.raises(ConfigError, match="is not writable"):
         with ResultsStore(blocker / "sub").lock():
             pass
+
+
+# -- issue 20, points 8 and 9: the file itself, foreign numbers, duplicate ids, long messages ----
+
+def test_a_symlinked_runs_file_is_refused_and_its_target_untouched(tmp_path):
+    """A runs.jsonl that is a symlink is neither appended to nor read, in one line.
+
+    catches: the store opening runs.jsonl with a plain open (0.2 appended the record to the
+    link's target outside --out and cut off the target's unterminated last line)."""
+    outside = tmp_path / "elsewhere.txt"
+    outside.write_bytes(b"someone else's file\nno newline at the end")
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "runs.jsonl").symlink_to(outside)
+    store = ResultsStore(out)
+    with pytest.raises(StoreError, match="symbolic link") as e:
+        store.append(_rec(0))
+    assert "\n" not in str(e.value)
+    with pytest.raises(StoreError, match="symbolic link"):
+        store.read()
+    assert outside.read_bytes() == b"someone else's file\nno newline at the end"
+
+
+@pytest.mark.parametrize("kind", ["directory", "FIFO"])
+def test_a_runs_file_that_is_not_a_regular_file_is_one_line(tmp_path, kind):
+    """A directory or a FIFO in runs.jsonl's place: `StoreError` naming what it is (exit 3).
+
+    catches: read_bytes on a directory (0.2: IsADirectoryError traceback) and a FIFO opened
+    for reading without O_NONBLOCK (the benchmark would hang until a writer appears)."""
+    store = ResultsStore(tmp_path)
+    if kind == "directory":
+        store.runs_path.mkdir()
+    else:
+        os.mkfifo(store.runs_path)
+    for call in (store.read, lambda: store.append(_rec(0))):
+        with pytest.raises(StoreError, match=f"is a {kind}, not a regular file"):
+            call()
+
+
+def test_the_cli_exits_3_in_one_line_for_a_directory_runs_file(tmp_path, capsys):
+    """catches: a report of a directory whose runs.jsonl is a directory giving a traceback or exit 2."""
+    from conftest import invoke
+
+    (tmp_path / "runs.jsonl").mkdir()
+    code, _, err = invoke(capsys, "report", str(tmp_path), "--no-plots")
+    assert code == 3 and err.count("\n") == 1 and "is a directory" in err
+
+
+@pytest.mark.parametrize("over, why", [
+    ({"fun": float("nan")}, "fun is nan"),
+    ({"fun": float("-inf")}, "fun is -inf"),
+    ({"nfev": 10 ** 400}, "nfev is not a count"),
+    ({"nfev": -1}, "nfev is not a count"),
+    ({"trace": [[1, float("nan")]]}, "trace holds a non-finite"),
+    ({"trace": [[10 ** 400, 1.0]]}, "trace holds a non-finite"),
+    ({"x": [float("nan"), 0.0]}, "x holds a non-finite"),
+    ({"violation": float("inf")}, "violation is not a finite"),
+    ({"best_known": 10 ** 400}, "best_known is not a finite"),
+])
+def test_a_foreign_record_with_unusable_numbers_is_set_aside(tmp_path, over, why):
+    """Hand-edited numbers (json.dumps writes NaN/Infinity, Python ints of any size) are set
+    aside with a note like other ill-typed lines, and the good records stay.
+
+    catches: 0.2 accepting fun = NaN (a whole summary row became nan) and nfev = 10**400
+    (float(nfev) crashed the report)."""
+    store = ResultsStore(tmp_path)
+    store.runs_path.write_bytes(_line(_rec(0)) + _line(_rec(1, **over)) + _line(_rec(2)))
+    recs, notes = store.read()
+    assert sorted(r["run_id"] for r in recs) == ["r000", "r002"]
+    assert store.skipped == {"undecodable": 0, "ill-typed": 1}
+    assert len(notes) == 1 and notes[0].startswith("line 2: ill-typed") and why in notes[0]
+
+
+def test_an_infinite_fun_of_an_infeasible_record_is_kept(tmp_path):
+    """catches: the finiteness rule rejecting what it need not (a record saying feasible: false
+    with fun = Infinity counts as +inf anyway)."""
+    store = ResultsStore(tmp_path)
+    store.runs_path.write_bytes(_line(_rec(0, fun=float("inf"), feasible=False)))
+    assert _ids(store) == ["r000"] and store.skipped == {"undecodable": 0, "ill-typed": 0}
+
+
+def _real_id(rec):
+    from pkmbench.run.plan import RunSpec
+
+    return RunSpec(rec["instance"], rec["problem"], rec["params"], rec["solver"], rec["options"],
+                   rec["run_index"], rec["master_seed"], rec["budget"]).run_id
+
+
+def test_duplicate_run_ids_of_different_runs_keep_the_genuine_one_in_either_order(tmp_path):
+    """Two records share a run id but not an identity (a copied, hand-edited line): the one
+    whose id is its identity's hash wins wherever it is, the other is set aside with a note.
+
+    catches: 0.2's silent "last line wins" (the wrong run was reused for the planned id and its
+    own run counted twice), and a rule that depends on the lines' order."""
+    genuine = _rec(0)
+    genuine["run_id"] = _real_id(genuine)
+    copy = _rec(1, run_id=genuine["run_id"])  # run 1's numbers under run 0's id
+    assert _real_id(copy) != genuine["run_id"]
+    for lines in ([genuine, copy], [copy, genuine]):
+        store = ResultsStore(tmp_path)
+        store.runs_path.write_bytes(b"".join(_line(r) for r in lines))
+        recs, notes = store.read()
+        assert [(r["run_index"], r["fun"]) for r in recs] == [(0, 1.0)]
+        assert store.conflicts == 1 and len(notes) == 1 and "set aside" in notes[0]
+        assert "1 conflicting duplicate run ids" in store.skipped_summary()
+
+
+def test_duplicate_run_ids_of_one_run_keep_the_last_line_silently(tmp_path):
+    """A rerun appends a new record of the same run: the last line wins, without a note.
+
+    catches: the conflict rule firing on ordinary reruns (a note per rerun) or keeping the first."""
+    store = ResultsStore(tmp_path)
+    store.runs_path.write_bytes(_line(_rec(0, status="failed")) + _line(_rec(0, fun=0.25)))
+    recs, notes = store.read()
+    assert [(r["status"], r["fun"]) for r in recs] == [("ok", 0.25)] and notes == []
+    assert store.conflicts == 0 and store.skipped_summary() is None
+
+
+def test_stored_and_read_messages_are_capped(tmp_path):
+    """A solver's huge message is stored cut to MAX_MESSAGE characters, saying so; a foreign
+    line holding one is cut when read.
+
+    catches: 0.2 storing a 50 MB solver message whole (the runner caps only exception texts)."""
+    from pkmbench.data.schema import MAX_MESSAGE
+
+    store = ResultsStore(tmp_path)
+    store.append(_rec(0, message="m" * (3 * MAX_MESSAGE), traceback="t" * (MAX_MESSAGE + 1)))
+    [stored] = [json.loads(l) for l in store.runs_path.read_text().splitlines()]
+    assert stored["message"] == "m" * MAX_MESSAGE + f" ... [{2 * MAX_MESSAGE} more characters cut]"
+    assert stored["traceback"] == "t" * MAX_MESSAGE + " ... [1 more characters cut]"
+    with open(store.runs_path, "ab") as fh:
+        fh.write(_line(_rec(1, message="z" * (MAX_MESSAGE + 5))))
+    [rec] = [r for r in store.records() if r["run_id"] == "r001"]
+    assert rec["message"] == "z" * MAX_MESSAGE + " ... [5 more characters cut]"

@@ -20,7 +20,9 @@ import errno
 import fcntl
 import json
 import os
+import math
 import platform
+import stat
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
@@ -31,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError, StoreError
-from .schema import json_safe
+from .schema import MAX_MESSAGE, canonical, json_safe, short_text
 
 __all__ = ["ResultsStore", "StoreError", "machine_info", "record_problem"]
 
@@ -89,6 +91,25 @@ def _is_int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+#: the largest count (nfev, nit, budget, a trace's evaluation number) a record may hold: every
+#: count up to it is a float exactly, so no reader's ``float(nfev)`` overflows or rounds
+MAX_COUNT = 2 ** 53
+
+
+def _is_count(v: Any) -> bool:
+    return _is_int(v) and 0 <= v <= MAX_COUNT
+
+
+def _is_finite(v: Any) -> bool:
+    """A number whose float is finite (NaN, infinities and ints beyond float range are not)."""
+    if not _is_number(v):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
+
+
 def record_problem(rec: Any) -> str | None:
     """Why ``rec`` cannot be used by the reports, or None when its keys are well typed.
 
@@ -97,6 +118,12 @@ def record_problem(rec: Any) -> str | None:
     integer; ``trace`` a list of ``[number, number]``; ``fun`` a number or null; ``x`` a
     list of numbers (or nulls) or null; ``run_index`` (format 2) or ``seed`` (format 1)
     an integer.
+
+    And the numbers must be usable: ``nfev`` (and ``nit``, ``budget`` when given) a count in
+    [0, `MAX_COUNT`]; every number of ``trace``, ``x``, ``violation``, ``best_known`` and the
+    times finite; ``fun`` finite, except that a record saying ``feasible: false`` may carry an
+    infinite one (it counts as +inf all the same). pkmbench itself writes non-finite values
+    as null, so such a number comes from a foreign or hand-edited line.
     """
     if not isinstance(rec, dict):
         return f"not a JSON object but {type(rec).__name__}"
@@ -109,26 +136,81 @@ def record_problem(rec: Any) -> str | None:
     index = rec.get("run_index", rec.get("seed"))
     if not _is_int(index):
         return "run_index (or seed) is not an integer"
+    if abs(index) > MAX_COUNT:
+        return "run_index (or seed) is not an integer in float range"
     if not _is_int(rec.get("nfev")):
         return "nfev is not an integer"
+    if not _is_count(rec["nfev"]):
+        return f"nfev is not a count in [0, 2**53] (a {len(str(rec['nfev']))}-digit number)"
+    for key in ("nit", "budget"):
+        v = rec.get(key)
+        if v is not None and _is_int(v) and not _is_count(v):
+            return f"{key} is not a count in [0, 2**53]"
     trace = rec.get("trace")
     if not isinstance(trace, list) or not all(
         isinstance(p, list) and len(p) == 2 and _is_number(p[0]) and _is_number(p[1]) for p in trace
     ):
         return "trace is not a list of [nfev, f] pairs"
+    if not all(_is_finite(p[0]) and 0 <= p[0] <= MAX_COUNT and _is_finite(p[1]) for p in trace):
+        return "trace holds a non-finite value or an evaluation count beyond 2**53"
     fun = rec.get("fun")
     if fun is not None and not _is_number(fun):
         return "fun is neither a number nor null"
+    if fun is not None and not _is_finite(fun) and not (
+            rec.get("feasible") is False and isinstance(fun, float) and math.isinf(fun)):
+        return f"fun is {fun!r:.20}, not a finite number, in a record not saying feasible: false"
     x = rec.get("x")
     if x is not None and not (isinstance(x, list) and all(v is None or _is_number(v) for v in x)):
         return "x is neither a list of numbers nor null"
+    if x is not None and not all(v is None or _is_finite(v) for v in x):
+        return "x holds a non-finite number"
+    for key in ("violation", "best_known", "wall_s", "cpu_s", "objective_s"):
+        v = rec.get(key)
+        if v is not None and _is_number(v) and not _is_finite(v):
+            return f"{key} is not a finite number"
     return None
+
+
+def _identity(rec: dict[str, Any]) -> str:
+    """What a record says it is a run of (its run id aside), as canonical JSON."""
+    keys = ("problem", "params", "solver", "options", "master_seed", "budget")
+    d = {k: rec.get(k) for k in keys}
+    d["run_index"] = rec.get("run_index", rec.get("seed"))
+    try:
+        return canonical(json_safe(d))
+    except (TypeError, ValueError):
+        return repr(sorted(d.items(), key=str))
+
+
+def identity_matches(rec: dict[str, Any]) -> bool:
+    """Whether ``rec``'s run id is the hash of its identity, as `RunSpec.run_id` computes it."""
+    import hashlib
+
+    d = {"problem": rec.get("problem"), "params": rec.get("params"), "solver": rec.get("solver"),
+         "options": rec.get("options"), "run_index": rec.get("run_index", rec.get("seed")),
+         "master_seed": rec.get("master_seed"), "budget": rec.get("budget")}
+    try:
+        return hashlib.sha1(canonical(d).encode()).hexdigest()[:16] == rec.get("run_id")
+    except (TypeError, ValueError):
+        return False
+
+
+def _capped(rec: dict[str, Any]) -> dict[str, Any]:
+    """``rec`` with its ``message`` and ``traceback`` cut to `MAX_MESSAGE` characters (`short_text`)."""
+    long = [k for k in ("message", "traceback") if isinstance(rec.get(k), str) and len(rec[k]) > MAX_MESSAGE]
+    if not long:
+        return rec
+    rec = dict(rec)
+    for k in long:
+        rec[k] = short_text(rec[k])
+    return rec
 
 
 
 
 def _serialize(record: dict[str, Any]) -> bytes:
     """One line of strict JSON; a record that cannot be serialized becomes a failed record saying so."""
+    record = _capped(record)  # a solver's 50 MB message is stored cut, saying so
     try:
         return (json.dumps(json_safe(record, strict=True), allow_nan=False, separators=(",", ":")) + "\n").encode()
     except (TypeError, ValueError, RecursionError) as e:
@@ -147,6 +229,52 @@ def _serialize(record: dict[str, Any]) -> bytes:
                    traceback="", trace=[], diagnostics={})
     minimal.setdefault("run_id", "unknown")
     return (json.dumps(minimal, allow_nan=False, separators=(",", ":")) + "\n").encode()
+
+
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"))
+
+
+def _open_regular(path: Path, flags: int, mode: int = 0o644) -> int:
+    """``os.open`` of a regular file that is not a symbolic link; `StoreError` in one line otherwise.
+
+    ``O_NOFOLLOW`` refuses a symlink in ``path``'s last part (records would go to its target,
+    outside the results directory); ``O_NONBLOCK`` lets a FIFO open without waiting, and the
+    ``fstat`` then refuses anything but a regular file. `FileNotFoundError` passes through.
+    """
+    try:
+        fd = os.open(path, flags | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, mode)
+    except FileNotFoundError:
+        raise
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise StoreError(f"{path} is a symbolic link; pkmbench does not follow it (records would "
+                             "be written outside the results directory): replace it by a regular "
+                             "file") from None
+        if e.errno == errno.EISDIR:
+            raise StoreError(f"{path} is a directory, not a regular file; move it away") from None
+        raise
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
+        raise StoreError(f"{path} is {kind}, not a regular file; move it away")
+    os.set_blocking(fd, True)
+    return fd
+
+
+def _read_regular(path: Path) -> bytes:
+    """The bytes of the regular file ``path``, never following a symlink (see `_open_regular`)."""
+    fd = _open_regular(path, os.O_RDONLY)
+    try:
+        chunks = []
+        while True:
+            b = os.read(fd, 1 << 20)
+            if not b:
+                return b"".join(chunks)
+            chunks.append(b)
+    finally:
+        os.close(fd)
 
 
 def _salvage(raw: bytes) -> bytes | None:
@@ -185,6 +313,8 @@ class ResultsStore:
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         self.skipped: dict[str, int] = {"undecodable": 0, "ill-typed": 0}
+        #: after a read: how many records lost to another record of their run id (see `read`)
+        self.conflicts = 0
 
     @property
     def runs_path(self) -> Path:
@@ -215,7 +345,7 @@ class ResultsStore:
         """
         try:
             self.path.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+            fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
         except OSError as e:
             raise ConfigError(f"--out {str(self.path)!r} is not writable: {e.strerror or e}") from None
         try:
@@ -239,7 +369,7 @@ class ResultsStore:
     def _manifest_lock(self) -> Iterator[None]:
         # a separate file: flock on DIR/.lock from a second descriptor of the same process
         # (a run holding its lock, then preparing) would deadlock
-        fd = os.open(self.path / MANIFEST_LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(self.path / MANIFEST_LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX)
             yield
@@ -276,9 +406,11 @@ class ResultsStore:
             return {"format": MANIFEST_FORMAT, **machine_info(), "invocations": []}
 
         try:
-            text = self.manifest_path.read_bytes().decode("utf-8")
+            text = _read_regular(self.manifest_path).decode("utf-8")
         except FileNotFoundError:
             return fresh(), None
+        except StoreError as e:  # a symlink, a directory, a FIFO: set aside like a corrupt one
+            why = str(e).split(";")[0].replace(str(self.manifest_path) + " ", "")
         except UnicodeDecodeError:
             why = "not UTF-8"
         else:
@@ -330,8 +462,8 @@ class ResultsStore:
     def manifest(self) -> dict[str, Any]:
         """The manifest, or ``{}`` when it is missing or unreadable (readers never fail on it)."""
         try:
-            m = json.loads(self.manifest_path.read_bytes().decode("utf-8"))
-        except (OSError, ValueError):
+            m = json.loads(_read_regular(self.manifest_path).decode("utf-8"))
+        except (OSError, ValueError, StoreError):
             return {}
         return m if isinstance(m, dict) else {}
 
@@ -348,7 +480,7 @@ class ResultsStore:
         line = _serialize(record)
         try:
             self.path.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.runs_path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+            fd = _open_regular(self.runs_path, os.O_RDWR | os.O_CREAT | os.O_APPEND)
         except OSError as e:
             raise self._store_error(e) from None
         try:
@@ -387,10 +519,12 @@ class ResultsStore:
             os.fsync(fd)
             return size + 1
         side = self.path / f"{RUNS_FILE}.torn-{_stamp()}"
-        with open(side, "wb") as fh:  # the whole tail, before anything is cut
-            fh.write(tail)
-            fh.flush()
-            os.fsync(fh.fileno())
+        sfd = os.open(side, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+        try:  # the whole tail, before anything is cut
+            _write_all(sfd, tail)
+            os.fsync(sfd)
+        finally:
+            os.close(sfd)
         os.ftruncate(fd, start)
         kept = _salvage(tail)
         if kept is not None:  # a whole record glued after the torn bytes
@@ -401,7 +535,7 @@ class ResultsStore:
     def _store_error(self, e: OSError) -> StoreError:
         try:
             n = len(self.records())
-        except OSError:
+        except (OSError, StoreError):
             n = None
         kept = f"{n} runs are stored in {self.path}" if n is not None else f"see {self.path}"
         what = e.strerror or str(e)
@@ -411,18 +545,35 @@ class ResultsStore:
             what = "the file system is read-only"
         return StoreError(f"could not store a run in {self.runs_path}: {what}; {kept}")
 
+    def _read_bytes(self) -> bytes:
+        return _read_regular(self.runs_path)
+
     def read(self) -> tuple[list[dict[str, Any]], list[str]]:
-        """All usable records (latest of each run id wins) and one note per skipped line.
+        """All usable records (one per run id) and one note per skipped line.
 
         Never raises for the file's content: undecodable lines (torn, garbage, not
         UTF-8) and ill-typed records are skipped and described (``"line 7: ..."``).
+        Raises `StoreError` (one line) when ``runs.jsonl`` is a symbolic link, a directory,
+        a FIFO or anything but a regular file.
+
+        Several records of one run id: when they say they are runs of the same thing
+        (problem, parameters, solver, options, run index, master seed, budget), the last line
+        wins (a rerun appends its record). When they disagree, the record is foreign or
+        hand-edited: the one whose run id is the hash of its own identity wins (the last such
+        line when several are), or the last line when none is; every other is set aside with
+        a note and counted in `conflicts`. Messages and tracebacks longer than `MAX_MESSAGE`
+        are cut (`short_text`).
         """
         self.skipped = {"undecodable": 0, "ill-typed": 0}
+        self.conflicts = 0
         try:
-            data = self.runs_path.read_bytes()
+            data = self._read_bytes()
         except FileNotFoundError:
             return [], []
+        except OSError as e:
+            raise StoreError(f"could not read {self.runs_path}: {e.strerror or e}") from None
         by_id: dict[str, dict[str, Any]] = {}
+        line_of: dict[str, int] = {}
         notes: list[str] = []
         for i, raw in enumerate(data.split(b"\n"), 1):
             if not raw.strip():
@@ -442,8 +593,20 @@ class ResultsStore:
                 self.skipped["ill-typed"] += 1
                 notes.append(f"line {i}: ill-typed record ({why})")
                 continue
-            by_id.pop(rec["run_id"], None)  # a later record of the same run replaces it
-            by_id[rec["run_id"]] = rec
+            rid = rec["run_id"]
+            old = by_id.get(rid)
+            if old is not None and _identity(old) != _identity(rec):
+                keep_old = identity_matches(old) and not identity_matches(rec)
+                self.conflicts += 1
+                lost, won = (i, line_of[rid]) if keep_old else (line_of[rid], i)
+                notes.append(f"line {lost}: run id {rid} is also on line {won} for another run "
+                             f"(problem, parameters, solver, options, run index, seed or budget "
+                             f"differ); line {won} is kept, line {lost} set aside")
+                if keep_old:
+                    continue
+            by_id.pop(rid, None)  # a later record of the same run replaces it
+            by_id[rid] = _capped(rec)
+            line_of[rid] = i
         return list(by_id.values()), notes
 
     def records(self) -> list[dict[str, Any]]:
@@ -452,10 +615,11 @@ class ResultsStore:
 
     def skipped_summary(self) -> str | None:
         """One line on the lines the last read skipped, or None when none were."""
-        n = sum(self.skipped.values())
+        counts = {**self.skipped, "conflicting duplicate run ids": self.conflicts}
+        n = sum(counts.values())
         if not n:
             return None
-        parts = ", ".join(f"{v} {k}" for k, v in self.skipped.items() if v)
+        parts = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
         return f"{n} line{'s' if n != 1 else ''} of {self.runs_path} skipped ({parts})"
 
 
