@@ -181,6 +181,15 @@ BAD = [
     (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--jobs", "zero"], "--jobs 'zero' is not accepted"),
     (["eval", "--problem", "crc-eai", "1", "2", "3"], "a design has 4 values (alpha, a/S, b/S, l/S), got 3"),
     (["eval", "--problem", "crc-eai", "1", "2", "x", "3"], "design value 'x' is not a number"),
+    # issue 20 point 10 (catches: 0.2 accepting nan/inf as an ERT target, click's 4-line usage error)
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--target", "nan"],
+     "--target 'nan' is not accepted; expected a finite number"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--target", "-inf"],
+     "--target '-inf' is not accepted; expected a finite number"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--seeds", "1e9"],
+     "--seeds '1e9' is not accepted; expected a positive integer"),
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--seed", "-1"],
+     "--seed '-1' is not accepted; expected a non-negative integer"),
 ]
 
 
@@ -221,3 +230,93 @@ def test_python_dash_m_and_version():
     import pkmbench
 
     assert pkmbench.__version__ in res.stdout
+
+
+# -- issue 20, points 6 and 10: write errors are exit 3 and leave no partial file; broken plugins --
+
+def test_a_full_disk_during_the_report_is_one_line_exit_3_and_no_partial_file(toy, tmp_path, capsys):
+    """The report is written again with a file-size limit (RLIMIT_FSIZE: every write past
+    2000 bytes fails, as on a full disk): exit 3, one line, and every report file is either
+    its previous complete version or absent, with no temporary file left.
+
+    catches: 0.2's exit 1 ("some runs failed") with a traceback and a cut summary file
+    (write_text leaves the bytes written so far), and a write helper leaving its temp file."""
+    import resource
+
+    out = tmp_path / "res"
+    code, _, err = invoke(capsys, *TOY_RUN, "--seeds", "2", "--budget", "20", "--jobs", "0",
+                          "--out", str(out))
+    assert code == 0, err
+    assert invoke(capsys, "report", str(out), "--no-plots")[0] == 0  # the text a report writes
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert len(before["summary.json"]) > 2000  # the limit cuts it
+    old_sig = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    old_lim = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (2000, old_lim[1]))
+    try:
+        code, _, err = invoke(capsys, "report", str(out), "--no-plots")
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, old_lim)
+        signal.signal(signal.SIGXFSZ, old_sig)
+    assert code == 3, err
+    assert err.count("\n") == 1 and err.startswith("pkmbench: error: could not write the report"), err
+    after = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert set(after) == set(before)  # no temporary file left
+    # each file is what it was (nothing half-written); a file written whole again is identical
+    assert {k for k in after if after[k] != before[k]} <= {"manifest.json"}
+
+
+def test_a_400_character_option_value_is_shortened_with_a_hash_in_file_names():
+    """catches: a file name made of a whole label (0.2: "File name too long" after all runs),
+    two long labels that differ only at their ends sharing a file, short slugs changed."""
+    from pkmbench.data.schema import slug
+
+    long1, long2 = ("toy-random [nit=" + "a" * 400 + k + "]" for k in "xy")
+    s1, s2 = slug(long1), slug(long2)
+    assert len(s1) <= 96 and len(s2) <= 96 and s1 != s2
+    assert s1.startswith("toy-random_nit_aaaa") and len(s1.rsplit("-", 1)[1]) == 8
+    assert slug("pso [c1=1.5, w=0.7]") == "pso_c1_1.5_w_0.7"  # short ones as before
+
+
+def _exit_registry(tmp_path, monkeypatch):
+    """A solver registry of two entry points: toy-random and one whose module calls sys.exit(3)."""
+    from pkmbench.plugin.registry import Registry
+    from pkmbench.plugin.solver import Solver
+
+    (tmp_path / "exitplug.py").write_text("import sys\nsys.exit(3)\n")
+    info = tmp_path / "exitplug-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: exitplug\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(
+        "[pkmbench.test-exit-solvers]\nexit-solver = exitplug:Solver\ntoy-random = toyplug:RandomSearch\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "exitplug", raising=False)
+    reg = Registry("solver", "pkmbench.test-exit-solvers", Solver)
+    monkeypatch.setattr(sys.modules["pkmbench.cli.main"], "solvers", reg)
+    return reg
+
+
+def test_a_plugin_calling_sys_exit_at_import_is_listed_as_broken_and_the_rest_listed(
+        toy, tmp_path, monkeypatch, capsys):
+    """catches: the registry catching Exception only (0.2: ``pkmbench list`` stopped at the
+    plugin with its exit status, the later solvers never listed)."""
+    _exit_registry(tmp_path, monkeypatch)
+    code, text, err = invoke(capsys, "list", "solvers")
+    assert code == 0, err
+    assert "  toy-random: " in text
+    [broken] = [l for l in text.splitlines() if "exit-solver" in l]
+    assert broken == "  exit-solver: FAILED TO LOAD: exitplug:Solver called sys.exit(3) when imported"
+
+
+def test_solvers_all_runs_the_others_when_one_calls_sys_exit_at_import(toy, tmp_path, monkeypatch, capsys):
+    """catches: 0.2's ``--solvers all`` exiting (rc 3 here, 1 there) with nothing run, and a
+    broken plugin left out without a word."""
+    _exit_registry(tmp_path, monkeypatch)
+    out = tmp_path / "res"
+    code, _, err = invoke(capsys, "run", "--problem", "toy-sphere", "--solvers", "all", "--seeds", "1",
+                          "--budget", "10", "--no-plots", "--jobs", "0", "--out", str(out))
+    assert code == 0, err
+    assert [r["solver"] for r in _lines(out)] == ["toy-random"]
+    notes = [l for l in err.splitlines() if "exit-solver" in l]
+    assert notes == ["note: solver 'exit-solver' failed to load and is left out of --solvers all: "
+                     "exitplug:Solver called sys.exit(3) when imported"]

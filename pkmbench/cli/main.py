@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import math
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +34,13 @@ def _params(items: tuple[str, ...], what: str = "--param") -> dict[str, str]:
 def _solver_list(text: str, instances: list[Any] = ()) -> list[str]:
     if text.strip() == "all":  # every installed solver made for the planned instances' objectives
         n_objs = {int(i.build().n_obj) for i in instances} or {1}
+        loaded = solvers.load_all()
+        for name, err in sorted(solvers.failures.items()):  # one line each; the others run
+            click.echo(f"note: solver {name!r} failed to load and is left out of --solvers all: {err}",
+                       err=True)
         if n_objs == {1}:  # single-objective instances: the single-objective solvers
-            return [n for n, cls in solvers.load_all().items() if cls.available() and not cls.multiobjective]
-        return [n for n, cls in solvers.load_all().items() if cls.available() and cls.multiobjective
+            return [n for n, cls in loaded.items() if cls.available() and not cls.multiobjective]
+        return [n for n, cls in loaded.items() if cls.available() and cls.multiobjective
                 and (1 not in n_objs or cls.singleobjective)]
     names = [s.strip() for s in text.split(",") if s.strip()]
     if not names:
@@ -110,6 +118,48 @@ def _option_grid(items: tuple[str, ...]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _integer(what: str, expected: str, low: int | None = None) -> Any:
+    """A click callback parsing an integer option in one line (`ConfigError`, exit 2), not
+    click's four-line usage error."""
+    def parse(ctx: Any, param: Any, text: str | None) -> int | None:
+        if text is None or isinstance(text, int):
+            return text
+        try:
+            value = int(str(text).strip())
+        except ValueError:
+            value = None
+        if value is None or (low is not None and value < low):
+            raise ConfigError(f"{what} {text!r} is not accepted; expected {expected}")
+        return value
+    return parse
+
+
+def _finite_target(ctx: Any, param: Any, text: str | None) -> float | None:
+    """``--target``: a finite number; ``nan``, ``inf`` and non-numbers are refused in one line."""
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise ConfigError(f"--target {text!r} is not accepted; expected a finite number (the "
+                          "absolute f that ERT counts a run as reaching), e.g. --target 0.01")
+    return value
+
+
+@contextmanager
+def _writing(what: str, where: Any) -> Iterator[None]:
+    """Turn a failed write of the report or an export into one line and exit status 3."""
+    try:
+        yield
+    except OSError as e:
+        reason = "the disk is full" if e.errno == errno.ENOSPC else (e.strerror or str(e))
+        name = f" ({e.filename})" if getattr(e, "filename", None) else ""
+        raise StoreError(f"could not write {what} in {where}{name}: {reason}; the stored runs are "
+                         "kept (pkmbench report DIR writes it again)") from None
+
+
 def _budget(text: str | None) -> int | str | None:
     if text is None:
         return None
@@ -175,8 +225,10 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
         click.echo(f"interrupted: {res['stored']} of {res['planned']} runs are stored in {outdir}; "
                    "run the same command again to resume", err=True)
         sys.exit(130)
-    click.echo(write_report(path=outdir, target=target, html=html, plots=plots, latex_doc=latex_doc,
-                            run_ids=res["ids"]))
+    with _writing("the report", outdir):
+        text = write_report(path=outdir, target=target, html=html, plots=plots, latex_doc=latex_doc,
+                            run_ids=res["ids"])
+    click.echo(text)
     failed = res["failed"]
     click.echo(f"\n{res['planned']} runs ({len(failed)} failed); results in {outdir}")
     for r in failed[:5]:
@@ -199,9 +251,12 @@ def _run_options(f: Any) -> Any:
         click.option("--suite", default=None, help="A registered suite (pkmbench list suites)."),
         click.option("--solvers", "solvers_text", default="all", show_default=True,
                      help="all, or a comma-separated list of solver names."),
-        click.option("--seeds", default=10, show_default=True, type=int,
+        click.option("--seeds", default="10", show_default=True,
+                     callback=_integer("--seeds", "a positive integer (runs per solver and "
+                                       "instance), e.g. --seeds 10", 1),
                      help="Runs per solver and instance (run indices 0..N-1)."),
-        click.option("--seed", default=0, show_default=True, type=int,
+        click.option("--seed", default="0", show_default=True,
+                     callback=_integer("--seed", "a non-negative integer (the master seed)", 0),
                      help="Master seed: run k draws from SeedSequence(MASTER, spawn_key=(k,))."),
         click.option("--budget", default=None, metavar="N|own",
                      help="Evaluations per run for every solver (default: each instance's default "
@@ -221,13 +276,14 @@ def _run_options(f: Any) -> Any:
         click.option("--scheduler", default=None, help="Dask scheduler address (with --executor dask)."),
         click.option("--timeout", default=None, type=float,
                      help="Wall-clock seconds per run; a run over it is killed (stop reason timeout)."),
-        click.option("--max-memory", default=None, type=int, metavar="MB",
+        click.option("--max-memory", default=None, metavar="MB",
+                     callback=_integer("--max-memory", "an integer number of megabytes >= 16"),
                      help="Address-space limit per run process."),
         click.option("--wait", is_flag=True, help="Wait for another run using --out to finish."),
         click.option("--rerun", is_flag=True, help="Run everything again, ignoring stored runs."),
         click.option("--reuse-stale", is_flag=True,
                      help="Reuse stored runs made by other pkmbench/plugin/backend versions."),
-        click.option("--target", default=None, type=float,
+        click.option("--target", default=None, callback=_finite_target,
                      help="Absolute target f for ERT (default: 1e-3 relative to each instance's f*)."),
         click.option("--plots/--no-plots", default=True, show_default=True),
         click.option("--html", is_flag=True, help="Also write a one-page report.html."),
@@ -292,7 +348,7 @@ def eval_cmd(problem: str, param: tuple[str, ...], as_json: bool, x: tuple[str, 
 
 @cli.command()
 @click.argument("directory", type=click.Path(file_okay=False))
-@click.option("--target", default=None, type=float,
+@click.option("--target", default=None, callback=_finite_target,
               help="Absolute target f for ERT (default: 1e-3 relative to each instance's f*).")
 @click.option("--all", "everything", is_flag=True,
               help="Report every stored run (default: the runs the last run command planned).")
@@ -306,8 +362,10 @@ def report(directory: str, target: float | None, everything: bool, html: bool, l
 
     if not Path(directory).is_dir():
         raise ConfigError(f"results directory {directory!r} does not exist")
-    click.echo(write_report(directory, target=target, html=html, plots=plots, latex_doc=latex_doc,
-                            run_ids="all" if everything else None))
+    with _writing("the report", directory):
+        text = write_report(directory, target=target, html=html, plots=plots, latex_doc=latex_doc,
+                            run_ids="all" if everything else None)
+    click.echo(text)
 
 
 @cli.command()
@@ -322,10 +380,11 @@ def export(directory: str, fmt: str, out: str | None) -> None:
     records = ResultsStore(directory).records()
     if not records:
         raise ConfigError(f"{directory!r} holds no run records")
-    if fmt == "iohprofiler":
-        dest = export_iohprofiler(records, Path(out or Path(directory) / "iohprofiler"))
-    else:
-        dest = export_csv(records, Path(out or Path(directory) / "traces.csv"))
+    with _writing("the export", out or directory):
+        if fmt == "iohprofiler":
+            dest = export_iohprofiler(records, Path(out or Path(directory) / "iohprofiler"))
+        else:
+            dest = export_csv(records, Path(out or Path(directory) / "traces.csv"))
     click.echo(f"wrote {dest}")
 
 

@@ -14,6 +14,7 @@ from typing import Any
 from .._version import __version__
 from .frame import records_of
 from .schema import failed, normalize, slug, solver_labels, unique_slugs as _unique_slugs
+from .files import atomic_open, atomic_write
 
 __all__ = ["export_iohprofiler", "export_csv", "read_iohprofiler", "slug"]
 
@@ -115,7 +116,7 @@ def export_iohprofiler(records: Any, dest: Path) -> Path:
             meta.append({"instance": inst_no[inst], "evals": int(r.get("nfev") or 0), "best": best,
                          "run_index": r["run_index"], "run_id": r["run_id"], "status": r["status"],
                          "failed": failed(r)})
-        (folder / data_rel).write_text("\n".join(lines) + "\n")
+        atomic_write(folder / data_rel, "\n".join(lines) + "\n")
         first = runs[0]
         index = {
             "version": __version__, "suite": "pkmbench", "function_id": f_id,
@@ -126,8 +127,8 @@ def export_iohprofiler(records: Any, dest: Path) -> Path:
             "attributes": ["evaluations", "raw_y"],
             "scenarios": [{"dimension": dim, "path": data_rel, "runs": meta}],
         }
-        (folder / f"IOHprofiler_f{f_id}_{name}.json").write_text(
-            json.dumps(index, indent=1, allow_nan=False))
+        atomic_write(folder / f"IOHprofiler_f{f_id}_{name}.json",
+                     json.dumps(index, indent=1, allow_nan=False))
     return dest
 
 
@@ -163,7 +164,7 @@ def export_csv(records: Any, dest: Path) -> Path:
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     recs = _records(records)
-    with open(dest, "w", newline="") as fh:
+    with atomic_open(dest, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["run_id", "instance", "problem", "params", "solver", "label", "run_index",
                     "evaluations", "best_f"])

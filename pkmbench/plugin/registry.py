@@ -30,7 +30,8 @@ class Registry(Generic[T]):
 
     Entry points of ``group`` are discovered on the first lookup, and each one is
     imported only when it is asked for (or listed). A plugin that fails to import
-    is kept in `failures` with its error and never breaks the others.
+    (an exception, or ``sys.exit()`` at import) is kept in `failures` with its error and
+    never breaks the others.
     """
 
     def __init__(self, kind: str, group: str, base: type) -> None:
@@ -97,8 +98,11 @@ class Registry(Generic[T]):
                 raise TypeError(f"{ep.value} is not a {self.base.__name__} subclass")
             if getattr(cls, "name", None) != name:
                 raise TypeError(f"{ep.value} has name {getattr(cls, 'name', None)!r}, not {name!r}")
-        except Exception as e:  # a broken plugin is reported, never fatal
-            last = traceback.format_exception_only(type(e), e)[-1].strip()
+        except (Exception, SystemExit) as e:  # a broken plugin is reported, never fatal
+            if isinstance(e, SystemExit):  # even one that calls sys.exit() at import
+                last = f"{ep.value} called sys.exit({e.code!r}) when imported"
+            else:
+                last = traceback.format_exception_only(type(e), e)[-1].strip()
             self.failures[name] = last
             return None
         self._classes[name] = cls

@@ -19,6 +19,7 @@ import numpy as np
 from ..analysis import summary as stats
 from ..data.manifest import planned_ids
 from ..data.schema import BEATEN_RTOL, ReferenceValue, json_safe, normalize as normalize_record, reference_value, slug, value_text
+from ..data.files import atomic_write
 from ..errors import ConfigError
 from ..plugin.registry import get_problem
 from .tables import Table
@@ -620,10 +621,10 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
         md += [f"## {head}", ""]
         md += [t.to_markdown() if isinstance(t, Table) else f"![{t[1]}]({Path(t[0]).relative_to(out)})\n"
                for t in items]
-    (out / "report.md").write_text("\n".join(md))
-    (out / "report.tex").write_text("\n".join(t.to_latex(label=_label(k)) for k, t in all_tables.items()))
+    atomic_write(out / "report.md", "\n".join(md))
+    atomic_write(out / "report.tex", "\n".join(t.to_latex(label=_label(k)) for k, t in all_tables.items()))
 
-    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2) + "\n")
+    atomic_write(out / "summary.json", json.dumps(json_safe(summary), indent=2) + "\n")
     names = [r.name for r in reps]
     plans = [i.get("plan") for i in manifest.get("invocations", []) if isinstance(i, dict) and i.get("plan")]
     called = plans[-1].get("name") if plans and run_ids != "all" else ""
@@ -726,10 +727,10 @@ def _label(key: str) -> str:
 
 
 def _write_table(d: Path, name: str, t: Table, rep: InstanceReport | None) -> None:
-    (d / f"{name}.csv").write_text(t.to_csv())
-    (d / f"{name}.md").write_text(t.to_markdown())
+    atomic_write(d / f"{name}.csv", t.to_csv())
+    atomic_write(d / f"{name}.md", t.to_markdown())
     key = f"{rep.name}-{name}" if rep is not None else name
-    (d / f"{name}.tex").write_text(t.to_latex(label=_label(key)))
+    atomic_write(d / f"{name}.tex", t.to_latex(label=_label(key)))
 
 
 def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plots: bool,

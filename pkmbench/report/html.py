@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..data.schema import anchor
+from ..data.files import atomic_write
 from .tables import Table
 
 __all__ = ["write_html"]
@@ -213,5 +214,5 @@ def write_html(path: Path, tables: Mapping[str, Table] | None = None, images: Se
              f"<h1>{html.escape(heading)}</h1>{top}<p class='meta'>{' &middot; '.join(meta)}</p>{sub}",
              f"<nav class='toc'><strong>Contents</strong><ol>{''.join(toc)}</ol></nav>",
              *body, "</body></html>"]
-    Path(path).write_text("\n".join(parts), encoding="utf-8")
+    atomic_write(path, "\n".join(parts), encoding="utf-8")
     return Path(path)

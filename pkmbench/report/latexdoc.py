@@ -15,6 +15,7 @@ from typing import Union
 
 from ..errors import ConfigError
 from ..data.schema import anchor
+from ..data.files import atomic_write
 from .tables import Table, tex_escape, tex_label
 
 __all__ = ["Item", "write_document"]
@@ -78,7 +79,7 @@ def write_document(path: str | Path, title: str, sections: Sequence[tuple[str, S
             out.append(_item(item, f"{slug}-{k}", base, twocolumn, wide))
             floats += 1
     out.append(r"\end{document}")
-    path.write_text("\n".join(out) + "\n", encoding="utf-8")
+    atomic_write(path, "\n".join(out) + "\n", encoding="utf-8")
     return path
 
 

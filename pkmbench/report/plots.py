@@ -20,6 +20,7 @@ import numpy as np
 
 from ..analysis import summary as stats
 from ..data.schema import reference_value
+from ..data.files import atomic_path
 
 __all__ = ["FONT_SIZE", "best_so_far", "convergence", "convergence_figure", "distribution",
            "distribution_figure", "figure_size", "fixed_target", "fixed_target_figure", "instance_of",
@@ -504,7 +505,8 @@ def save(fig: Any, out: Path, stem: str, formats: Sequence[str] = ("png", "pdf",
     plt = _pyplot()
     with _rc():
         for k, p in enumerate(paths):
-            fig.savefig(p, dpi=200, metadata=_metadata(p.suffix))
+            with atomic_path(p) as tmp:
+                fig.savefig(tmp, dpi=200, metadata=_metadata(p.suffix))
             if k == 0:
                 fig.set_layout_engine("none")  # keep the first layout; the others just redraw
     plt.close(fig)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import core as analysis
+from ..data.files import atomic_path
 
 __all__ = ["runtime_ecdf_plot", "data_profile_plot", "cd_diagram", "cd_title", "scaling_plot", "ecdf_groups_plot",
            "make_suite_plots"]
@@ -52,7 +53,8 @@ def _save(fig: Any, path: Path) -> list[Path]:
     out = []
     for ext in (".png", ".pdf"):
         p = path.with_suffix(ext)
-        fig.savefig(p, dpi=200, bbox_inches="tight")
+        with atomic_path(p) as tmp:
+            fig.savefig(tmp, dpi=200, bbox_inches="tight")
         out.append(p)
     import matplotlib.pyplot as plt
 
