@@ -254,3 +254,22 @@ def test_report_does_not_depend_on_the_order_of_stored_records(toy, tmp_path, ca
     again = {p.relative_to(out): p.read_text() for p in out.rglob("*") if p.suffix in (".csv", ".md", ".json")
              and p.name != "manifest.json"}
     assert again == first
+
+
+def test_markdown_tables_escape_raw_html_and_entities():
+    """A label or cell holding ``<script>`` (a solver message, an option value) is text in the
+    Markdown report, not HTML: every ``<`` and ``&`` in the table is backslash-escaped
+    (CommonMark: a backslash before ASCII punctuation makes it literal).
+
+    catches: 0.2's md_escape, which kept raw ``<script>`` and ``&lt;`` (an entity a renderer
+    decodes) in the .md files."""
+    import re
+
+    from pkmbench.report.tables import Table, md_escape
+
+    assert md_escape("<script>alert(1)</script> &lt; a|b") == r"\<script>alert(1)\</script> \&lt; a\|b"
+    t = Table(title="runs of <b>x</b>", columns=["solver", "message"],
+              rows=[["pso [s=<img src=x onerror=alert(1)>]", "A & B <script>"]])
+    md = t.to_markdown()
+    assert re.search(r"(?<!\\)[<&]", md) is None, md
+    assert r"\<img src=x onerror=alert(1)>" in md and r"A \& B \<script>" in md

@@ -43,9 +43,10 @@ def fmt(value: Any, digits: int = 6) -> str:
 
 
 def md_escape(s: str) -> str:
-    """``s`` as literal text in a Markdown table cell (``|``, ``*``, ``_``, backticks escaped)."""
+    """``s`` as literal text in a Markdown table cell (``|``, ``*``, ``_``, backticks, and ``<``
+    and ``&``, which would start raw HTML or an entity, escaped)."""
     s = str(s).replace("\n", " ")
-    return re.sub(r"([\\|*_`])", r"\\\1", s)
+    return re.sub(r"([\\|*_`<&])", r"\\\1", s)
 
 
 @dataclass

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..data.manifest import PlanIndex
+from ..data.store import identity_matches
 from .plan import Plan, RunSpec, plan_description
 from .versions import current_versions
 
@@ -73,12 +74,16 @@ def reuse_plan(plan: Plan, stored: dict[str, dict[str, Any]], rerun: bool = Fals
     A stored run is reused when it finished (status ok) and was made by the same versions
     (`current_versions`); ``rerun`` ignores the store, ``reuse_stale`` keeps ok runs of
     other versions. Counting looks at the stored records only, so it costs nothing for a
-    huge plan; the runs are generated lazily.
+    huge plan; the runs are generated lazily. A stored record counts only when its run id
+    is its own identity's hash (`identity_matches`), the id under which `todo` looks it up:
+    a hand-edited record under another run's id is neither counted nor reused.
     """
     info = Reuse()
     index = PlanIndex(plan_description(plan))
     for rid in index.covered(stored.values()):
         rec = stored[rid]
+        if not identity_matches(rec):  # a foreign id: `todo` looks runs up by their own id
+            continue
         d = _decision(rec, rerun, reuse_stale)
         if d == "reuse":
             info.reused += 1
