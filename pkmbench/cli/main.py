@@ -150,14 +150,24 @@ def _finite_target(ctx: Any, param: Any, text: str | None) -> float | None:
 
 @contextmanager
 def _writing(what: str, where: Any) -> Iterator[None]:
-    """Turn a failed write of the report or an export into one line and exit status 3."""
+    """Turn a failed write of the report or an export into one line and exit status 3.
+
+    A `PkmbenchError` (bad input: exit 2) passes through; an `OSError` (full disk, read-only,
+    a name too long) and any other exception of the report's code become a `StoreError`:
+    the report could not be written, the stored runs are untouched (exit 1 stays "runs failed").
+    """
     try:
         yield
+    except PkmbenchError:
+        raise
     except OSError as e:
         reason = "the disk is full" if e.errno == errno.ENOSPC else (e.strerror or str(e))
         name = f" ({e.filename})" if getattr(e, "filename", None) else ""
         raise StoreError(f"could not write {what} in {where}{name}: {reason}; the stored runs are "
                          "kept (pkmbench report DIR writes it again)") from None
+    except Exception as e:
+        text = " ".join(f"{type(e).__name__}: {e}".split())[:300]
+        raise StoreError(f"could not write {what} in {where}: {text}; the stored runs are kept") from None
 
 
 def _budget(text: str | None) -> int | str | None:
@@ -302,8 +312,8 @@ def run(**kw: Any) -> None:
     """Run instances x solvers x runs, store every run, and report.
 
     Exit status: 0 when every planned run is ok, 1 when some failed (the report is
-    written all the same), 2 for bad input, 3 when the results could not be written
-    (the message says what is stored), 130 when interrupted.
+    written all the same), 2 for bad input (before anything is written), 3 when the runs
+    or the report could not be written (one line saying what is stored), 130 when interrupted.
     """
     _run(**kw)
 
