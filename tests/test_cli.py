@@ -267,8 +267,9 @@ def test_a_full_disk_during_the_report_is_one_line_exit_3_and_no_partial_file(to
 
 
 def test_a_400_character_option_value_is_shortened_with_a_hash_in_file_names():
-    """catches: a file name made of a whole label (0.2: "File name too long" after all runs),
-    two long labels that differ only at their ends sharing a file, short slugs changed."""
+    """catches: a file name made of a whole label ("File name too long" after all runs), two
+    long labels that differ only at their ends sharing a file, short slugs changed. (The cap was
+    already in schema.slug when issue 20 point 6 was fixed; this test guards it.)"""
     from pkmbench.data.schema import slug
 
     long1, long2 = ("toy-random [nit=" + "a" * 400 + k + "]" for k in "xy")
