@@ -9,7 +9,13 @@ __all__ = ["PkmbenchError", "ConfigError", "UnknownNameError", "BudgetExhausted"
 
 
 class PkmbenchError(Exception):
-    """Base class of every error pkmbench reports to a user as one clear line."""
+    """Base class of every error pkmbench reports to a user as one clear line.
+
+    ``exit_status`` is the command line's exit status for it: 2, bad input (before anything
+    is written), unless a subclass says otherwise.
+    """
+
+    exit_status = 2
 
 
 class ConfigError(PkmbenchError, ValueError):
@@ -49,3 +55,5 @@ class ContractError(PkmbenchError):
 
 class StoreError(PkmbenchError):
     """Writing the results directory failed after start-up (full disk, read-only, I/O error)."""
+
+    exit_status = 3

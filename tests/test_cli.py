@@ -321,3 +321,32 @@ def test_solvers_all_runs_the_others_when_one_calls_sys_exit_at_import(toy, tmp_
     notes = [l for l in err.splitlines() if "exit-solver" in l]
     assert notes == ["note: solver 'exit-solver' failed to load and is left out of --solvers all: "
                      "exitplug:Solver called sys.exit(3) when imported"]
+
+
+def test_study_of_a_problem_without_studies_says_so(capsys):
+    """catches: `pkmbench study P` printing nothing and exiting 0 for a problem with no studies
+    (the 0.2 behaviour a newcomer took for a broken command)."""
+    code, out, _ = invoke(capsys, "study", "delta-cyl-biobj")
+    assert code == 0
+    assert "has no studies" in out and "delta-cyl-biobj" in out
+    code, out, _ = invoke(capsys, "study", "delta-cyl")
+    assert out.startswith("kappa-maps: ")
+
+
+def test_each_error_kind_has_its_own_exit_status(capsys, monkeypatch):
+    """catches: a cluster that lost every worker reported as bad input (exit 2), or a write
+    error as 2 instead of 3: the exit status comes from the error's kind (errors.py)."""
+    import importlib
+
+    cli_main = importlib.import_module("pkmbench.cli.main")
+    from pkmbench.errors import ConfigError, StoreError
+    from pkmbench.run.executors.dask import WorkersGone
+
+    for err, status in ((ConfigError("bad value"), 2), (StoreError("disk full"), 3),
+                        (WorkersGone("no Dask worker for 60 s"), 4)):
+        def boom(**kw):
+            raise err
+        monkeypatch.setattr(cli_main, "_run", boom)
+        code, _, errout = invoke(capsys, "run", "--problem", "crc-eai", "--solvers", "scipy-de")
+        assert code == status, err
+        assert errout.strip() == f"pkmbench: error: {err}"

@@ -313,7 +313,9 @@ def run(**kw: Any) -> None:
 
     Exit status: 0 when every planned run is ok, 1 when some failed (the report is
     written all the same), 2 for bad input (before anything is written), 3 when the runs
-    or the report could not be written (one line saying what is stored), 130 when interrupted.
+    or the report could not be written (one line saying what is stored), 4 when a Dask cluster
+    has had no worker for ``no_worker_wait`` seconds (stored runs are kept; the same command
+    resumes), 130 when interrupted.
     """
     _run(**kw)
 
@@ -410,13 +412,16 @@ def study(problem: str, name: str | None, param: tuple[str, ...], arg: tuple[str
     cls = problems.get(problem)
     studies = getattr(cls, "studies", {})
     if name is None:
+        if not studies:
+            click.echo(f"problem {problem!r} has no studies (a problem plugin declares them in its "
+                       "`studies` attribute: see docs/plugins.md)")
+            return
         for sname, st in studies.items():
             click.echo(f"{sname}: {st.description}")
             for key, p in st.args.items():
                 click.echo(f"    {key} = {p.default!r}  ({p.domain()}) {p.doc}")
         return
     if name not in studies:
-
         raise UnknownNameError(f"study of {problem}", name, studies)
     st = studies[name]
     args = _p.resolve(st.args, _params(arg, "--arg"), f"study {name!r}")
@@ -452,9 +457,8 @@ def main(argv: list[str] | None = None) -> None:
         e.show()
         sys.exit(e.exit_code)
     except PkmbenchError as e:
-
         click.echo(f"pkmbench: error: {e}", err=True)
-        sys.exit(3 if isinstance(e, StoreError) else 2)
+        sys.exit(e.exit_status)
     except KeyboardInterrupt:
         sys.exit(130)
 

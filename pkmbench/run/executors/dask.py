@@ -28,7 +28,12 @@ class RunLost(Exception):
 
 
 class WorkersGone(PkmbenchError):
-    """No Dask worker has been connected for a while: the runs in flight cannot end (one line)."""
+    """No Dask worker has been connected for a while: the runs in flight cannot end (one line).
+
+    Not bad input: the command line exits 4 (the stored runs are kept; the same command resumes).
+    """
+
+    exit_status = 4
 
 
 #: on a worker process: Dask key of each run in progress -> the native id of the thread running it
