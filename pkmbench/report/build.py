@@ -18,7 +18,7 @@ import numpy as np
 
 from ..analysis import summary as stats
 from ..data.manifest import instance_facts, planned_ids
-from ..data.schema import BEATEN_RTOL, ReferenceValue, json_safe, normalize as normalize_record, reference_value, slug, value_text
+from ..data.schema import BEATEN_RTOL, ReferenceValue, final_value, json_safe, normalize as normalize_record, reference_value, slug, value_text
 from ..data.files import atomic_write
 from ..errors import ConfigError
 from ..plugin.registry import get_problem
@@ -264,10 +264,9 @@ def grid_tables(reps: Sequence[InstanceReport]) -> dict[str, Table]:
         rows = []
         for rep in rs:
             for g in stats.group_records(rep.records):
-                ok = [r for r in g["runs"] if r["status"] == "ok" and r["feasible"] and r["fun"] is not None]
-                if not ok:
+                best = min(g["runs"], key=final_value)  # the schema's rule: failed/infeasible = inf
+                if final_value(best) == np.inf:
                     continue
-                best = min(ok, key=lambda r: r["fun"])
                 diag = best.get("diagnostics") or {}
                 rows.append([g["label"], *[value_text(rep.params[k]) for k in keys], *best["x"][:d],
                              best["fun"], *[diag.get(k) for k in report_keys]])
