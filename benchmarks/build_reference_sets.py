@@ -165,6 +165,12 @@ def seeds_of(name, problem):
         for d in np.linspace(1.05, problem.params["dev_max"], 2000):
             L, c = front_closed_form(d)
             out.append((min(float(L) * (1 + 1e-9), 3.0), float(c), float(c), float(c)))
+    # the previously stored set's designs (each is re-evaluated; a rebuild never loses what was found)
+    from pkmbench_problems._biobj_data import load_reference_sets
+
+    prev = load_reference_sets(type(problem).__module__.rpartition(".")[0]).get(problem.instance_key())
+    if prev is not None:
+        out += [tuple(x) for x in prev["designs"]]
     return np.array(out, float)
 
 
@@ -206,29 +212,50 @@ def eps_solve(problem, coll, eps, seedsX, rng, maxiter, popsize):
     return None
 
 
-def thin(F, keep, max_points):
-    """Indices of a subset of the sorted front F of at most ``max_points`` points (more if ``keep`` is
-    larger): the rows in ``keep`` and the extremes always, and walking along f1 a point whenever it is at
-    least delta (max norm, normalised objectives) from the last kept one, delta the smallest power-of-2
-    fraction that meets the cap."""
-    lo, hi = F.min(axis=0), F.max(axis=0)
-    N = (F - lo) / np.where(hi > lo, hi - lo, 1.0)
-    must = np.zeros(len(F), bool)
+HV_TOL = 1e-6
+
+
+def thin_hv(F, keep, ideal, nadir, tol):
+    """Indices (sorted) of a subset of the sorted 2-objective front F whose normalised hypervolume
+    w.r.t. the nadir (1, 1) is at most ``tol`` below F's: greedily drop the point of smallest
+    exclusive contribution (its rectangle between its two neighbours, recomputed as neighbours
+    leave), never a row of ``keep`` nor an extreme, until the next drop would exceed ``tol / 2``
+    in total (half as slack for COCO's 5e-13 rounding; the caller checks the exact loss)."""
+    import heapq
+
+    N = (np.asarray(F, float) - np.asarray(ideal)) / (np.asarray(nadir) - np.asarray(ideal))
+    n = len(N)
+    must = np.zeros(n, bool)
     must[list(keep)] = True
-    must[[0, len(F) - 1]] = True
-    delta = 1e-6
-    while True:
-        out, last = [], None
-        for i in range(len(F)):
-            if must[i] or last is None or np.abs(N[i] - N[last]).max() >= delta:
-                out.append(i)
-                last = i
-        if len(out) <= max(max_points, int(must.sum())):
-            return np.array(out)
-        delta *= 2
+    must[[0, n - 1]] = True
+    prev, nxt = np.arange(-1, n - 1), np.arange(1, n + 1)
+    alive = np.ones(n, bool)
+
+    def contrib(i):
+        return (N[nxt[i], 0] - N[i, 0]) * (N[prev[i], 1] - N[i, 1])
+
+    heap = [(contrib(i), i) for i in range(1, n - 1) if not must[i]]
+    heapq.heapify(heap)
+    lost = 0.0
+    while heap:
+        c, i = heapq.heappop(heap)
+        if not alive[i] or c != contrib(i):
+            if alive[i]:
+                heapq.heappush(heap, (contrib(i), i))
+            continue
+        if lost + c > tol / 2:
+            break
+        lost += c
+        alive[i] = False
+        p, q = prev[i], nxt[i]
+        nxt[p], prev[q] = q, p
+        for j in (p, q):
+            if 0 < j < n - 1 and not must[j]:
+                heapq.heappush(heap, (contrib(j), j))
+    return np.flatnonzero(alive)
 
 
-def build(name, runs, mult, levels, solvers, de_iter, max_points=800, log=lambda *a: print(*a, flush=True)):
+def build(name, runs, mult, levels, solvers, de_iter, log=lambda *a: print(*a, flush=True)):
     problem, key, pkg = make(name)
     problem.warm()
     budget = int(problem.default_budget * mult)
@@ -238,6 +265,7 @@ def build(name, runs, mult, levels, solvers, de_iter, max_points=800, log=lambda
     per_solver = {}
     for s in solvers:
         t = time.perf_counter()
+        c = time.process_time()
         n0 = coll.n
         for r in range(runs):
             seed = 1000 * (list(INSTANCES).index(name) + 1) + r
@@ -247,8 +275,10 @@ def build(name, runs, mult, levels, solvers, de_iter, max_points=800, log=lambda
                 pymoo_run(problem, coll, s, budget, seed)
         Fs, _ = coll.front()
         per_solver[s] = {"runs": runs, "budget": budget, "evaluations": coll.n - n0,
-                         "seconds": round(time.perf_counter() - t, 1)}
-        log(f"  {name}: {s:8s} {runs} runs x {budget} evals in {time.perf_counter() - t:6.1f} s; union "
+                         "seconds": round(time.perf_counter() - t, 1),
+                         "cpu_seconds": round(time.process_time() - c, 1)}
+        log(f"  {name}: {s:8s} {runs} runs x {budget} evals in {time.perf_counter() - t:6.1f} s wall, "
+            f"{time.process_time() - c:6.1f} s CPU; union "
             f"front {len(Fs)} points, f1 [{Fs[:, 0].min():.9g}, {Fs[:, 0].max():.9g}]")
     F, X = coll.front()
     f2lo, f2hi = F[:, 1].min(), F[:, 1].max()
@@ -275,30 +305,63 @@ def build(name, runs, mult, levels, solvers, de_iter, max_points=800, log=lambda
             on_front += 1
     log(f"  {name}: eps-constraint {levels} levels in {time.perf_counter() - t:.1f} s ({coll.n - n0} evals); "
         f"{on_front} level solves on the final front; reference set {len(F)} points")
+    raw = {"instance": problem.name, "params": dict(problem.params), "F": F, "X": X,
+           "eps_levels": eps_levels, "eps_pts": eps_pts, "on_front": on_front, "solvers": per_solver,
+           "seconds": round(time.perf_counter() - t0, 1),
+           "built": (f"non-dominated union of {', '.join(solvers)} ({runs} runs each at {budget} evaluations, "
+                     f"{mult:g} x the default budget) and certified single-objective optima, polished by an "
+                     f"epsilon-constraint method at {levels} levels of f2 (scipy DE + Nelder-Mead); "
+                     f"benchmarks/build_reference_sets.py")}
+    return raw, key, pkg
+
+
+def finalize(raw, hv_tol=HV_TOL, log=lambda *a: print(*a, flush=True)):
+    """The stored record of a built (or updated) union ``raw``: its non-dominated set, thinned by
+    :func:`thin_hv` to lose at most ``hv_tol`` of COCO's normalised hypervolume (every epsilon point
+    and both extremes kept), with ideal, nadir and the HV of exactly the stored points."""
     from pkmbench.data.biobj import coco_archive_indicator
 
+    F, X = nondominated(np.asarray(raw["F"], float), np.asarray(raw["X"], float))
+    eps_levels = np.asarray(raw["eps_levels"], float)
+    eps_pts = []
+    for e in eps_levels:  # the set's best admissible point at each level
+        adm = np.flatnonzero(F[:, 1] <= e)
+        eps_pts.append(int(adm[np.argmin(F[adm, 0])]))
     ideal = (float(F[:, 0].min()), float(F[:, 1].min()))
     nadir = (float(F[np.argmin(F[:, 1]), 0]), float(F[np.argmin(F[:, 0]), 1]))
     hv_all, n_all = coco_archive_indicator(F, ideal, nadir), len(F)
-    sel = thin(F, eps_pts, max_points)
+    sel = thin_hv(F, eps_pts, ideal, nadir, hv_tol)
     pos = {int(i): k for k, i in enumerate(sel)}
     F, X, eps_pts = F[sel], X[sel], [pos[i] for i in eps_pts]
     hv = coco_archive_indicator(F, ideal, nadir)
-    log(f"  {name}: thinned {n_all} -> {len(F)} points: HV {hv_all:.12g} -> {hv:.12g}")
-    how = (f"non-dominated union of {', '.join(solvers)} ({runs} runs each at {budget} evaluations, "
-           f"{mult:g} x the default budget) and certified single-objective optima, polished by an "
-           f"epsilon-constraint method at {levels} levels of f2 (scipy DE + Nelder-Mead); "
-           f"benchmarks/build_reference_sets.py; thinned from {n_all} "
-           f"points (HV {hv_all:.10g}) to {len(F)} (every epsilon point kept)")
-    rec = {"instance": problem.name, "params": dict(problem.params), "ideal": ideal, "nadir": nadir,
-           "hypervolume": hv, "how": how,
-           "points": F.tolist(), "designs": X.tolist(),
-           "epsilon_constraint": {"levels": eps_levels.tolist(), "points": eps_pts,
-                                  "level_solves_on_front": on_front},
-           "hypervolume_unthinned": hv_all, "points_unthinned": n_all,
-           "solvers": per_solver, "seconds": round(time.perf_counter() - t0, 1)}
-    log(f"  {name}: ideal {ideal}, nadir {nadir}, HV {hv:.12g}, {rec['seconds']} s")
-    return rec, key, pkg
+    assert hv_all - hv <= hv_tol, (hv_all, hv)
+    log(f"  {raw['instance']}: thinned {n_all} -> {len(F)} points: HV {hv_all!r} -> {hv!r} "
+        f"(loss {hv_all - hv:.2e})")
+    how = (raw["built"] + f"; thinned from {n_all} points (HV {hv_all:.12g}) to {len(F)}, HV loss "
+           f"{hv_all - hv:.2g} <= {hv_tol:g} (every epsilon point kept)")
+    for u in raw.get("updates", []):
+        how += f"; updated: {u['what']}"
+    return {"instance": raw["instance"], "params": raw["params"], "ideal": ideal, "nadir": nadir,
+            "hypervolume": hv, "how": how, "points": F, "designs": X,
+            "epsilon_constraint": {"levels": eps_levels.tolist(), "points": eps_pts,
+                                   "level_solves_on_front": raw["on_front"]},
+            "hypervolume_unthinned": hv_all, "points_unthinned": n_all, "thinning_hv_loss": hv_all - hv,
+            "thinning_hv_tolerance": hv_tol, "solvers": raw["solvers"], "seconds": raw["seconds"],
+            "built": raw["built"], "updates": raw.get("updates", [])}
+
+
+def save_raw(raw, path):
+    """The unthinned union of a build (so it can be re-thinned or updated without re-running)."""
+    meta = {k: v for k, v in raw.items() if k not in ("F", "X", "eps_levels")}
+    np.savez_compressed(path, F=raw["F"], X=raw["X"], eps_levels=raw["eps_levels"],
+                        meta=np.array(json.dumps(meta)))
+
+
+def load_raw(path):
+    z = np.load(path)
+    raw = json.loads(str(z["meta"]))
+    raw.update(F=z["F"], X=z["X"], eps_levels=z["eps_levels"])
+    return raw
 
 
 # -- figures and the crc-eai weighted sweep against the front -------------------------------------
@@ -415,27 +478,49 @@ def figures(out_dir):
               f"| {r:.2e} | {n:.3g} |")
 
 
-def thin_stored(max_points):
-    from pkmbench.data.biobj import coco_archive_indicator
+def write_stored(rec, key, pkg):
+    """Store ``rec`` as instance ``key`` of ``problems/<pkg>/``: the metadata in biobj_reference.json,
+    the points and designs as float64 arrays ``<key>.points`` / ``<key>.designs`` in
+    biobj_reference.npz (exact bits, so the stored HV is reproducible from the stored points)."""
+    d = ROOT / "problems" / pkg
+    jpath, npath = d / "biobj_reference.json", d / "biobj_reference.npz"
+    data = json.loads(jpath.read_text()) if jpath.exists() else {}
+    arrays = dict(np.load(npath)) if npath.exists() else {}
+    meta = {k: v for k, v in rec.items() if k not in ("points", "designs")}
+    meta["n_points"] = len(rec["points"])
+    data[key] = meta
+    arrays[f"{key}.points"] = np.asarray(rec["points"], np.float64)
+    arrays[f"{key}.designs"] = np.asarray(rec["designs"], np.float64)
+    jpath.write_text(json.dumps(data, indent=1) + "\n")
+    np.savez_compressed(npath, **arrays)
+    print(f"  wrote {jpath.relative_to(ROOT)}, {npath.relative_to(ROOT)} [{key}] "
+          f"({jpath.stat().st_size} + {npath.stat().st_size} bytes)", flush=True)
 
-    for path in sorted((ROOT / "problems").glob("*/biobj_reference.json")):
-        data = json.loads(path.read_text())
-        for key, rec in data.items():
-            F, X = np.array(rec["points"]), np.array(rec["designs"])
-            if len(F) <= max_points:
-                continue
-            eps = rec["epsilon_constraint"]["points"]
-            sel = thin(F, eps, max_points)
-            pos = {int(i): k for k, i in enumerate(sel)}
-            hv_all = rec["hypervolume"]
-            rec["points_unthinned"], rec["hypervolume_unthinned"] = len(F), hv_all
-            rec["points"], rec["designs"] = F[sel].tolist(), X[sel].tolist()
-            rec["epsilon_constraint"]["points"] = [pos[i] for i in eps]
-            rec["hypervolume"] = coco_archive_indicator(F[sel], rec["ideal"], rec["nadir"])
-            rec["how"] += f"; thinned from {len(F)} points (HV {hv_all:.10g}) to {len(sel)} (every epsilon point kept)"
-            print(f"{path.parent.name} [{key}]: {len(F)} -> {len(sel)} points, HV {hv_all:.12g} -> "
-                  f"{rec['hypervolume']:.12g}")
-        path.write_text(json.dumps(data, indent=0) + "\n")
+
+def table():
+    """The docs' reference-set table, from the stored data (docs/multiobjective.md pastes it)."""
+    from pkmbench.data.biobj import coco_archive_indicator
+    from pkmbench_problems._biobj_data import load_reference_sets
+
+    print("| instance | stored points (unthinned) | ideal | nadir | HV stored | thinning loss | "
+          "level solves on the final front | runs (solver x runs x evaluations) | CPU s of the runs |")
+    print("|---|---:|---|---|---:|---:|---:|---|---:|")
+    for name in INSTANCES:
+        _, key, pkg = make(name)
+        rec = load_reference_sets(f"pkmbench_problems.{pkg}")[key]
+        hv = coco_archive_indicator(np.asarray(rec["points"]), rec["ideal"], rec["nadir"])
+        assert hv == rec["hypervolume"], (name, hv, rec["hypervolume"])  # bit for bit from the stored points
+        runs = ", ".join(f"{s} {v['runs']} x {v['budget']}" for s, v in rec["solvers"].items())
+        cpu = sum(v.get("cpu_seconds", float("nan")) for v in rec["solvers"].values())
+        eps = rec["epsilon_constraint"]
+        print(f"| {name} | {len(rec['points'])} ({rec['points_unthinned']}) | ({rec['ideal'][0]:.11g}, "
+              f"{rec['ideal'][1]:.11g}) | ({rec['nadir'][0]:.11g}, {rec['nadir'][1]:.11g}) | {hv:.9f} | "
+              f"{rec['thinning_hv_loss']:.1e} | {eps['level_solves_on_front']} of {len(eps['levels'])} | "
+              f"{runs} | {cpu:.0f} |")
+    for name in INSTANCES:
+        _, key, pkg = make(name)
+        for u in load_reference_sets(f"pkmbench_problems.{pkg}")[key].get("updates", []):
+            print(f"* {name}: {u['what']}")
 
 
 def main(argv=None):
@@ -446,30 +531,37 @@ def main(argv=None):
     ap.add_argument("--mult", type=float, default=10.0, help="run budget / the instance's default budget")
     ap.add_argument("--levels", type=int, default=60)
     ap.add_argument("--de-iter", type=int, default=60, help="DE generations per epsilon level")
-    ap.add_argument("--solvers", default="nsga2,smsemoa,moead,random")
-    ap.add_argument("--write", action="store_true")
-    ap.add_argument("--thin-stored", type=int, metavar="N", help="thin the stored sets of more than N points "
-                    "(as a build does at the end) and recompute their hypervolume")
+    ap.add_argument("--solvers", default="nsga2,smsemoa,random")
+    ap.add_argument("--raw-dir", default="/tmp/pkmbench-reference-raw",
+                    help="where the unthinned unions go (<instance>.npz)")
+    ap.add_argument("--write", action="store_true", help="store the thinned sets with the plugins")
+    ap.add_argument("--finalize", action="store_true", help="no build: thin and store the unions in --raw-dir")
+    ap.add_argument("--hv-tol", type=float, default=HV_TOL)
+    ap.add_argument("--table", action="store_true", help="print the docs' table from the stored sets")
     ap.add_argument("--figures", metavar="DIR", help="draw the stored fronts into DIR and print the crc-eai "
                     "weighted-sweep table (no build)")
     a = ap.parse_args(argv)
     if a.figures:
         figures(a.figures)
         return 0
-    if a.thin_stored:
-        thin_stored(a.thin_stored)
+    if a.table:
+        table()
         return 0
     names = list(INSTANCES) if a.all else (a.instance or [])
     if not names:
         ap.error("give --instance NAME or --all")
+    raw_dir = Path(a.raw_dir)
+    raw_dir.mkdir(parents=True, exist_ok=True)
     for name in names:
-        rec, key, pkg = build(name, a.runs, a.mult, a.levels, a.solvers.split(","), a.de_iter)
-        if a.write:
-            path = ROOT / "problems" / pkg / "biobj_reference.json"
-            data = json.loads(path.read_text()) if path.exists() else {}
-            data[key] = rec
-            path.write_text(json.dumps(data, indent=0) + "\n")
-            print(f"  wrote {path.relative_to(ROOT)} [{key}]", flush=True)
+        if a.finalize:
+            raw = load_raw(raw_dir / f"{name}.npz")
+            _, key, pkg = make(name)
+        else:
+            raw, key, pkg = build(name, a.runs, a.mult, a.levels, a.solvers.split(","), a.de_iter)
+            save_raw(raw, raw_dir / f"{name}.npz")
+        rec = finalize(raw, a.hv_tol)
+        if a.write or a.finalize:
+            write_stored(rec, key, pkg)
     return 0
 
 
