@@ -327,10 +327,17 @@ def finalize(raw, hv_tol=HV_TOL, log=lambda *a: print(*a, flush=True)):
     for e in eps_levels:  # the set's best admissible point at each level
         adm = np.flatnonzero(F[:, 1] <= e)
         eps_pts.append(int(adm[np.argmin(F[adm, 0])]))
+    # points merged by an update (check_reference_sets.py) are kept too: the set must dominate them
+    K = np.asarray(raw.get("K", np.empty((0, 2))), float).reshape(-1, 2)
+    # (or, when another union point dominates a merged one, the union point that weakly dominates it: F is
+    # sorted by f1 with f2 falling, so that is the last point with F1 <= k1)
+    j = np.searchsorted(F[:, 0], K[:, 0], side="right") - 1
+    assert (j >= 0).all() and (F[j, 1] <= K[:, 1]).all()
+    kept = np.unique(j)
     ideal = (float(F[:, 0].min()), float(F[:, 1].min()))
     nadir = (float(F[np.argmin(F[:, 1]), 0]), float(F[np.argmin(F[:, 0]), 1]))
     hv_all, n_all = coco_archive_indicator(F, ideal, nadir), len(F)
-    sel = thin_hv(F, eps_pts, ideal, nadir, hv_tol)
+    sel = thin_hv(F, sorted(set(eps_pts) | {int(i) for i in kept}), ideal, nadir, hv_tol)
     pos = {int(i): k for k, i in enumerate(sel)}
     F, X, eps_pts = F[sel], X[sel], [pos[i] for i in eps_pts]
     hv = coco_archive_indicator(F, ideal, nadir)
@@ -338,7 +345,7 @@ def finalize(raw, hv_tol=HV_TOL, log=lambda *a: print(*a, flush=True)):
     log(f"  {raw['instance']}: thinned {n_all} -> {len(F)} points: HV {hv_all!r} -> {hv!r} "
         f"(loss {hv_all - hv:.2e})")
     how = (raw["built"] + f"; thinned from {n_all} points (HV {hv_all:.12g}) to {len(F)}, HV loss "
-           f"{hv_all - hv:.2g} <= {hv_tol:g} (every epsilon point kept)")
+           f"{hv_all - hv:.2g} <= {hv_tol:g} (every epsilon point and every merged point kept)")
     for u in raw.get("updates", []):
         how += f"; updated: {u['what']}"
     return {"instance": raw["instance"], "params": raw["params"], "ideal": ideal, "nadir": nadir,
@@ -352,15 +359,17 @@ def finalize(raw, hv_tol=HV_TOL, log=lambda *a: print(*a, flush=True)):
 
 def save_raw(raw, path):
     """The unthinned union of a build (so it can be re-thinned or updated without re-running)."""
-    meta = {k: v for k, v in raw.items() if k not in ("F", "X", "eps_levels")}
+    meta = {k: v for k, v in raw.items() if k not in ("F", "X", "eps_levels", "K")}
     np.savez_compressed(path, F=raw["F"], X=raw["X"], eps_levels=raw["eps_levels"],
-                        meta=np.array(json.dumps(meta)))
+                        K=np.asarray(raw.get("K", np.empty((0, 2))), float), meta=np.array(json.dumps(meta)))
 
 
 def load_raw(path):
     z = np.load(path)
     raw = json.loads(str(z["meta"]))
     raw.update(F=z["F"], X=z["X"], eps_levels=z["eps_levels"])
+    if "K" in z:
+        raw["K"] = z["K"]
     return raw
 
 
@@ -497,14 +506,19 @@ def write_stored(rec, key, pkg):
           f"({jpath.stat().st_size} + {npath.stat().st_size} bytes)", flush=True)
 
 
+def problem_budget(name):
+    return make(name)[0].default_budget
+
+
 def table():
     """The docs' reference-set table, from the stored data (docs/multiobjective.md pastes it)."""
     from pkmbench.data.biobj import coco_archive_indicator
     from pkmbench_problems._biobj_data import load_reference_sets
 
     print("| instance | stored points (unthinned) | ideal | nadir | HV stored | thinning loss | "
-          "level solves on the final front | runs (solver x runs x evaluations) | CPU s of the runs |")
-    print("|---|---:|---|---|---:|---:|---:|---|---:|")
+          "level solves on the final front | runs (solver runs x evaluations) | CPU s of the runs | "
+          "CPU s of 10 runs x 10 x the default budget (scaled) |")
+    print("|---|---:|---|---|---:|---:|---:|---|---:|---:|")
     for name in INSTANCES:
         _, key, pkg = make(name)
         rec = load_reference_sets(f"pkmbench_problems.{pkg}")[key]
@@ -512,15 +526,25 @@ def table():
         assert hv == rec["hypervolume"], (name, hv, rec["hypervolume"])  # bit for bit from the stored points
         runs = ", ".join(f"{s} {v['runs']} x {v['budget']}" for s, v in rec["solvers"].items())
         cpu = sum(v.get("cpu_seconds", float("nan")) for v in rec["solvers"].values())
+        full = sum(v.get("cpu_seconds", float("nan")) * 10 / v["runs"] * 10 * problem_budget(name) / v["budget"]
+                   for v in rec["solvers"].values())
         eps = rec["epsilon_constraint"]
         print(f"| {name} | {len(rec['points'])} ({rec['points_unthinned']}) | ({rec['ideal'][0]:.11g}, "
               f"{rec['ideal'][1]:.11g}) | ({rec['nadir'][0]:.11g}, {rec['nadir'][1]:.11g}) | {hv:.9f} | "
               f"{rec['thinning_hv_loss']:.1e} | {eps['level_solves_on_front']} of {len(eps['levels'])} | "
-              f"{runs} | {cpu:.0f} |")
+              f"{runs} | {cpu:.0f} | {full:.0f} |")
     for name in INSTANCES:
         _, key, pkg = make(name)
         for u in load_reference_sets(f"pkmbench_problems.{pkg}")[key].get("updates", []):
-            print(f"* {name}: {u['what']}")
+            print(f"* {name}: {u['what']}; HV {u['hypervolume_before']:.9f} -> {u['hypervolume_after']:.9f}")
+    from pkmbench_problems.orthoglide_cube.biobj import front_closed_form
+
+    _, key, pkg = make("orthoglide")
+    R = np.asarray(load_reference_sets(f"pkmbench_problems.{pkg}")[key]["points"])
+    LD = np.array([float(front_closed_form(d)[0]) for d in R[:, 1]])
+    gap = (R[:, 0] - np.minimum(LD, 3.0)) / np.minimum(LD, 3.0)
+    print(f"* orthoglide: the stored points' relative gap L / L(D) - 1 to the closed form (L(D) capped at the "
+          f"box's 3) ranges over [{gap.min():.2g}, {gap.max():.2g}]")
 
 
 def main(argv=None):

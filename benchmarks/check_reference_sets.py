@@ -16,7 +16,9 @@ when some point is not weakly dominated and ``--update`` is not given.
 
 ``--update`` merges those points into the set: into the unthinned union of the build
 (``--raw-dir``/<instance>.npz, as benchmarks/build_reference_sets.py leaves it) when present, else into
-the stored set itself; the merged set is thinned and stored as a build is, and the update is recorded
+the stored set itself; the merged set is thinned and stored as a build is (the merged points, and for every
+checked point the set's point weakly dominating it, are never thinned away, so the set then weakly
+dominates every checked point), and the update is recorded
 in the stored data (``updates`` and ``how``: the results directories, the runs, points, HV before/after).
 """
 
@@ -124,10 +126,11 @@ def main(argv=None):
             missing += len(out_F)
             scale = np.array(ref.nadir) - np.array(ref.ideal)
             # how far ahead: the largest equal step back in both normalised objectives still not dominated
-            ahead = (((out_F[:, None, :] - R[None, :, :]) / scale).max(axis=2)).min(axis=1)
+            ahead = (((R[None, :, :] - out_F[:, None, :]) / scale).max(axis=2)).min(axis=1)
             hv0 = coco_archive_indicator(R, ref.ideal, ref.nadir)
             hv1 = coco_archive_indicator(np.vstack([R, out_F]), ref.ideal, ref.nadir)
-            msg += (f"; ahead by up to {-ahead.min():.2e} (normalised); they add {hv1 - hv0:.2e} to the set's "
+            msg += (f"; ahead by up to {ahead.max():.2e} (normalised: how much both objectives could worsen before a "
+                    f"reference point dominates it); they add {hv1 - hv0:.2e} to the set's "
                     f"HV {hv0!r}")
         if len(out_F):
             who = np.array(g["S"])[~dom]
@@ -156,6 +159,8 @@ def main(argv=None):
                             f"merged into {base} ({time.strftime('%Y-%m-%d')})")}
             raw["F"] = np.vstack([raw["F"], out_F])
             raw["X"] = np.vstack([raw["X"], out_X])
+            # every checked point must stay weakly dominated after re-thinning, not only the merged ones
+            raw["K"] = np.vstack([np.asarray(raw.get("K", np.empty((0, 2))), float).reshape(-1, 2), F])
             raw["updates"] = list(raw.get("updates", [])) + [upd]
             rec = brs.finalize(raw)
             upd["hypervolume_after"] = rec["hypervolume"]

@@ -77,12 +77,11 @@ def test_violation_is_the_single_objective_problems_bit_for_bit(make, single):
     assert np.array_equal(p._violation_of(ev.G), ev.violation)
 
 
-def _dominated_mask(F):
-    """Brute force: row i is weakly dominated by some other row (<= everywhere, < somewhere, or equal)."""
-    le = (F[None, :, :] <= F[:, None, :]).all(axis=2)
-    lt = (F[None, :, :] < F[:, None, :]).any(axis=2)
-    np.fill_diagonal(le, False)
-    return (le & lt).any(axis=1) | (le & ~lt).any(axis=1)
+def _mutually_nondominated(F):
+    """Two objectives: a set is mutually non-dominated with no duplicates iff, sorted by f1, f1 strictly
+    increases and f2 strictly decreases (a pair violating either is one dominating or equal to the other)."""
+    S = F[np.lexsort((F[:, 1], F[:, 0]))]
+    return bool((np.diff(S[:, 0]) > 0).all() and (np.diff(S[:, 1]) < 0).all())
 
 
 @pytest.mark.parametrize("make", [lambda: CrcEaiBiobj(), lambda: CrcEaiBiobj(workspace="full"),
@@ -91,11 +90,15 @@ def test_stored_reference_set_feasible_nondominated_and_its_indicator(make):
     """Each stored reference point: its design evaluates feasible to the stored F; no point weakly dominates
     another; ideal and nadir are the set's extremes; the hypervolume is moocore's of the normalised set; the
     epsilon-constraint points (>= 50 levels) are feasible members admissible at their level and each is the
-    set's best there.
+    set's best there (so, members of a mutually non-dominated set, each non-dominated); the stored HV is
+    COCO's indicator of exactly the stored points and the recorded thinning loss is <= 1e-6.
     catches: a stale set after a model change, a dominated or duplicate point kept, an infeasible point,
-    a wrong normalisation or an epsilon point that is not the level's minimum."""
+    a wrong normalisation, an epsilon point that is not the level's minimum, a stored HV not
+    reproducible from the stored points (lost precision, points changed after the HV was computed), a
+    set thinned more coarsely than 1e-6 of HV."""
     import moocore
 
+    from pkmbench.data.biobj import coco_archive_indicator
     from pkmbench_problems._biobj_data import load_reference_sets
 
     p = make()
@@ -104,11 +107,16 @@ def test_stored_reference_set_feasible_nondominated_and_its_indicator(make):
     F, X = np.array(ref.points), np.array(rec["designs"])
     ev = p.evaluate(X)
     assert ev.feasible.all() and np.array_equal(ev.f, F)
-    assert not _dominated_mask(F).any()
+    assert _mutually_nondominated(F)
     assert ref.ideal == (F[:, 0].min(), F[:, 1].min())
     assert ref.nadir == (F[np.argmin(F[:, 1]), 0], F[np.argmin(F[:, 0]), 1])
     N = (F - np.array(ref.ideal)) / (np.array(ref.nadir) - np.array(ref.ideal))
     assert rec["hypervolume"] == pytest.approx(moocore.hypervolume(N, ref=[1.0, 1.0]), rel=1e-9)
+    # the stored HV is reproducible bit for bit from the stored points (COCO's rounded normalisation)
+    assert rec["hypervolume"] == coco_archive_indicator(F, ref.ideal, ref.nadir)
+    # thinning lost at most 1e-6 of the normalised HV (COCO's finest target is 1e-5)
+    assert rec["thinning_hv_loss"] == rec["hypervolume_unthinned"] - rec["hypervolume"]
+    assert 0.0 <= rec["thinning_hv_loss"] <= 1e-6
     eps = rec["epsilon_constraint"]
     levels, idx = np.array(eps["levels"]), np.array(eps["points"])
     assert len(levels) >= 50 and len(idx) == len(levels)
@@ -125,3 +133,41 @@ def test_the_suite_lists_the_four_instances_with_their_budgets():
     assert [(i.problem, i.params) for i in inst] == [
         ("crc-eai-biobj", {"workspace": "paper"}), ("crc-eai-biobj", {"workspace": "full"}),
         ("delta-cyl-biobj", {}), ("orthoglide-cube-biobj", {})]
+
+
+def _build_script():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "build_reference_sets.py"
+    spec = importlib.util.spec_from_file_location("build_reference_sets", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_thinning_keeps_the_hypervolume_within_its_tolerance_and_the_kept_points():
+    """thin_hv on a hand-worked front and on a dense random front, checked with moocore's hypervolume.
+
+    Hand-worked: ideal (0, 0), nadir (1, 1), front (0, 1), (0.1, 0.5), (0.5, 0.45), (0.55, 0.1), (1, 0):
+    exclusive contributions 0.5 * 0.5 = 0.25, 0.05 * 0.05 = 0.0025, 0.45 * 0.35 = 0.1575; tolerance
+    0.006 (half of it, 0.003, may be spent) drops only (0.5, 0.45); with (0.5, 0.45) kept nothing drops.
+    Random: 3,000 points on a convex front, tolerance 1e-6: the loss is <= 1e-6, the kept rows and the
+    extremes stay, and many points are dropped.
+    catches: a contribution computed with the wrong neighbours (stale after a removal), the tolerance
+    exceeded, a kept (epsilon) point or an extreme dropped, thinning that drops nothing."""
+    import moocore
+
+    thin_hv = _build_script().thin_hv
+    F = np.array([[0, 1], [0.1, 0.5], [0.5, 0.45], [0.55, 0.1], [1, 0]], float)
+    assert thin_hv(F, [], (0, 0), (1, 1), 0.006).tolist() == [0, 1, 3, 4]
+    assert thin_hv(F, [2], (0, 0), (1, 1), 0.006).tolist() == [0, 1, 2, 3, 4]
+
+    rng = np.random.default_rng(3)
+    x = np.sort(rng.random(3000))
+    G = np.column_stack([x, (1 - np.sqrt(x)) ** 2])
+    keep = [17, 1500, 2999]
+    sel = thin_hv(G, keep, (0, 0), (1, 1), 1e-6)
+    loss = moocore.hypervolume(G, ref=[1, 1]) - moocore.hypervolume(G[sel], ref=[1, 1])
+    assert 0 <= loss <= 1e-6
+    assert set(keep + [0]) <= set(sel.tolist()) and len(sel) < len(G) - 100
