@@ -6,7 +6,8 @@ of many solvers. Here, per instance:
 1. **Long runs** of several solvers, each called directly as a library (not through pkmbench's
    runner): pymoo NSGA-II, SMS-EMOA and MOEA/D (pop 100; NSGA-II and SMS-EMOA get the violation
    as one constraint, so feasibility comes first; MOEA/D has no constraint handling in pymoo and
-   gets ``F + 1e3 + violation`` at an infeasible design) and uniform random search, ``--runs``
+   gets ``F + 1e3 + violation`` at an infeasible design; not in the default ``--solvers``: 8x slower
+   per evaluation than NSGA-II) and uniform random search, ``--runs``
    seeds each at ``--mult`` x the instance's default budget. Every feasible objective vector any
    of them evaluates enters the union (an archive of all of them, not the final populations).
    The instance's certified single-objective optima (crc-eai at w1 = 0 and 1, delta-cyl, the
@@ -24,10 +25,21 @@ of many solvers. Here, per instance:
    admissible point at that level (equal to or better than the level's own solve; how often the
    solve itself was on the front is printed and stored).
 
-Prints what it measured; ``--write`` stores ``problems/<pkg>/biobj_reference.json``.
+4. **Thinning** (:func:`thin_hv`): the points of least exclusive hypervolume contribution are dropped
+   while the normalised HV falls by at most ``--hv-tol`` / 2 (1e-6 / 2); every epsilon point, both
+   extremes and every point merged by ``benchmarks/check_reference_sets.py --update`` (with, for each
+   checked archive point, the set point weakly dominating it) are kept.
+
+Prints what it measured (wall and CPU seconds per solver). Each build leaves its unthinned union in
+``--raw-dir``/<instance>.npz; ``--write`` (or ``--finalize``, from those unions without a build) stores
+the thinned set as ``problems/<pkg>/biobj_reference.json`` (metadata) and ``biobj_reference.npz``
+(points and designs, exact float64). ``--table`` prints docs/multiobjective.md's table from the stored
+sets (recomputing each stored HV bit for bit).
 
     python benchmarks/build_reference_sets.py --instance crc-paper --write
     python benchmarks/build_reference_sets.py --all --runs 10 --mult 10 --write   # the full COCO-size build
+    python benchmarks/check_reference_sets.py RESULTS_DIR --update                # then the dominance check
+    python benchmarks/build_reference_sets.py --table
 """
 
 from __future__ import annotations
@@ -387,13 +399,15 @@ TABLE_IV_SET5 = (0.8770, 5.0, 2.9674, 2.7805)
 
 
 def behind(F, R, ideal, nadir):
-    """How far objective vectors F lie behind the front R: t = min_r max_i (F_i - r_i), clipped at 0
-    (the smallest equal improvement of both objectives that makes F non-dominated by R), in raw and in
-    normalised units (each objective divided by nadir - ideal)."""
+    """How far objective vectors F lie behind the front R: t = max_r min_i (F_i - r_i), clipped at 0
+    (the smallest equal improvement of both objectives that makes F non-dominated by R: F - t is
+    dominated by r iff t <= min_i (F_i - r_i)), in raw and in normalised units (each objective divided
+    by nadir - ideal). (Before 2026-12-20 this was min_r max_i, the improvement that makes F dominate
+    some r; that overstates t where R is sparse, and equals it on a dense front.)"""
     F, R = np.atleast_2d(F), np.asarray(R)
     scale = np.asarray(nadir) - np.asarray(ideal)
-    raw = np.maximum((F[:, None, :] - R[None, :, :]).max(axis=2).min(axis=1), 0.0)
-    nrm = np.maximum(((F[:, None, :] - R[None, :, :]) / scale).max(axis=2).min(axis=1), 0.0)
+    raw = np.maximum((F[:, None, :] - R[None, :, :]).min(axis=2).max(axis=1), 0.0)
+    nrm = np.maximum(((F[:, None, :] - R[None, :, :]) / scale).min(axis=2).max(axis=1), 0.0)
     return raw, nrm
 
 
