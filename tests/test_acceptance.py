@@ -199,6 +199,7 @@ def test_default_budget_is_equal_and_own_warns(tmp_path, capsys):
     assert {r["budget"] for r in _records(out)} == {budget}
 
 
+@pytest.mark.slow
 def test_grid_over_w1_gives_the_grid_table(tmp_path, capsys):
     out = tmp_path / "grid"
     code, text, err = invoke(capsys, "sweep", "--problem", "crc-eai", "--solvers", "paper-pso", "--sweep",

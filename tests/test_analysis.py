@@ -339,6 +339,7 @@ def test_format1_records_are_read():
     assert labels == ["S [c1=1.5]", "S [c1=2]", "T [budget=10]", "T [budget=20]", "U", "U"]
 
 
+@pytest.mark.slow
 def test_frame_load_and_back(tmp_path):
     from pkmbench.data import frame
     from pkmbench.data.store import ResultsStore
@@ -443,6 +444,7 @@ def test_general_friedman_equals_scipys_tie_corrected_test_on_instance_blocks():
     assert out["test"]["p"] == pytest.approx(ref.pvalue, rel=1e-10)
 
 
+@pytest.mark.slow
 def test_differences_below_the_finest_target_are_ties_in_ranks_and_tests():
     """catches: ranks and tests decided by differences no target can see (issue 23: medians
     0.970227 that differ in the 7th digit): B is A + 1e-9 |f*| on every run of 10 instances,

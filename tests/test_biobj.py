@@ -30,6 +30,7 @@ def _rel(a, b):
 # --------------------------------------------------------------------------- set indicators
 
 @pytest.mark.parametrize("m", [2, 3])
+@pytest.mark.slow
 def test_indicators_match_pymoo_and_hand_formulas_on_1000_sets(m):
     """HV, IGD+ and additive epsilon of 1,000 random sets agree with pymoo / numpy to 1e-12.
 
@@ -291,6 +292,7 @@ def _stream(rng, n):
     return F, viol
 
 
+@pytest.mark.slow
 def test_trace_matches_recomputation_coco_port_and_is_batch_invariant():
     """The trace at every logged step equals a full recomputation and COCO's own algorithm.
 

@@ -23,6 +23,7 @@ def _lines(path: Path) -> list[dict]:
     return [json.loads(l) for l in (path / "runs.jsonl").read_text().splitlines()]
 
 
+@pytest.mark.slow
 def test_run_writes_records_manifest_and_reports(toy, tmp_path, capsys):
     out = tmp_path / "res"
     code, text, err = invoke(capsys, *TOY_RUN, "--budget", "40", "--out", str(out))
@@ -100,6 +101,7 @@ def check_report_files(out: Path, recs: list[dict]) -> None:
     assert [c.strip().strip("*") for c in md.strip("|").split("|")][-5:] == shown
 
 
+@pytest.mark.slow
 def test_rerun_resumes_without_recomputing(toy, tmp_path, capsys):
     out = tmp_path / "res"
     invoke(capsys, *TOY_RUN, "--out", str(out))
@@ -135,6 +137,7 @@ def test_killed_run_resumes_losing_only_runs_in_flight(toy, tmp_path):
     assert len({r["run_id"] for r in final}) == 8
 
 
+@pytest.mark.slow
 def test_report_rerenders_from_records_only(toy, tmp_path, capsys):
     out = tmp_path / "res"
     invoke(capsys, *TOY_RUN, "--out", str(out))
@@ -225,6 +228,7 @@ def test_progress_is_line_per_run_when_not_a_terminal(toy, tmp_path):
     assert lines[-1].startswith("  4/4 runs")  # the last run is always reported
 
 
+@pytest.mark.slow
 def test_python_dash_m_and_version():
     res = cli("--version", check=True)
     import pkmbench

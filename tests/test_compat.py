@@ -19,6 +19,7 @@ OLD = {
 
 
 @pytest.mark.parametrize("old", sorted(OLD))
+@pytest.mark.slow
 def test_an_old_path_warns_once_and_is_the_new_module(old):
     """catches: a shim that copies names (monkeypatching the old path would not reach the code), one that
     stopped warning, or a removed path that third-party plugins still import. Run in a fresh

@@ -113,6 +113,7 @@ def delta():
 @pytest.mark.parametrize("backend", DELTA_BACKENDS)
 @pytest.mark.parametrize("params", [{}, {"kappa_max": 2.5, "theta_min_deg": -25.0, "gamma_max_deg": 35.0,
                                          "H": 0.6}])
+@pytest.mark.slow
 def test_delta_violation_from_constraints_is_bit_for_bit(backend, params):
     """catches: a summation order other than the path's (pairwise vs sequential), an arm term
     counted at a leg that does not reach, the assembly placeholder leaking into the violation,
@@ -136,6 +137,7 @@ def test_delta_violation_from_constraints_is_bit_for_bit(backend, params):
 
 
 @pytest.mark.parametrize("backend", DELTA_BACKENDS)
+@pytest.mark.slow
 def test_delta_pointwise_max_is_f(delta, backend):
     """catches: V from other eigenvalues than f (not bit for bit), a point dropped or out of order,
     inf/NaN at a point that is not good, a placeholder other than kappa_max."""
@@ -165,6 +167,7 @@ def _assert_close(got, ref, names, rel=1e-9, abs_=1e-12):
     assert not bad.any(), [(names[k], got[k], ref[k]) for k in np.nonzero(bad)[0][:5]]
 
 
+@pytest.mark.slow
 def test_delta_constraints_match_the_reference(delta):
     """catches: a wrong sign or scaling of a term (radians, sine units, det of beta / b), legs or
     points in another column order, a wrong placeholder, kappa per point of another point."""
@@ -195,6 +198,7 @@ def test_delta_constraints_match_the_reference(delta):
     assert len(names) > 12 * 1051 and placeholder.sum() > 1000
 
 
+@pytest.mark.slow
 def test_delta_constraints_are_smooth_like_the_reference(delta):
     """catches: max(0, g) instead of g (derivative 0 where the reference's is not), a quantity
     computed at another point or leg, a clipped or frozen quantity (theta, det, lambda, kappa)."""
@@ -228,6 +232,7 @@ def ortho():
 
 @pytest.mark.parametrize("backend", ORTHO_BACKENDS)
 @pytest.mark.parametrize("params", [{}, {"n_grid": 3, "psi_lo": 0.6, "psi_hi": 1.8}])
+@pytest.mark.slow
 def test_ortho_violation_from_constraints_is_bit_for_bit(backend, params):
     """catches: design_terms' order not followed (the kernel adds the undefined points' 1s first),
     the assembly placeholder counted at an unreachable point, a closed-form value left above 0
@@ -253,6 +258,7 @@ def test_ortho_violation_from_constraints_is_bit_for_bit(backend, params):
                                         4.0795936571, 229.3621545901], abs=1e-10)
 
 
+@pytest.mark.slow
 def test_ortho_constraints_match_the_reference(ortho):
     """catches: psi from J^-1 instead of J (1 - psi_min / psi_lo with the wrong psi), legs in
     another order, -det N with the wrong sign, a wrong placeholder at unreachable points, a
@@ -277,6 +283,7 @@ def test_ortho_constraints_match_the_reference(ortho):
     assert len(names) > 11 * 750 and placeholder.sum() > 100
 
 
+@pytest.mark.slow
 def test_ortho_constraints_are_smooth_like_the_reference(ortho):
     """catches: max(0, g) instead of g, psi_min and psi_max swapped, a quantity of another point,
     the kernel's cap at 0 applied beyond rounding (it would freeze g where the reference moves)."""

@@ -18,6 +18,7 @@ from pkmbench.plugin import OptimizeResult
 from conftest import invoke
 
 
+@pytest.mark.slow
 def test_import_is_cheap():
     code = ("import sys, pkmbench; heavy = [m for m in ('pymoo', 'nevergrad', 'pyswarms', 'matplotlib',"
             " 'scipy', 'pkmbench_problems', 'pkmbench_solvers') if m in sys.modules]; print(heavy)")

@@ -79,6 +79,7 @@ def _random_designs(n, seed=0, feasible=True):
     return X
 
 
+@pytest.mark.slow
 def test_vectorized_equals_per_point_reference():
     X = _random_designs(400, seed=1)[:40]
     assert len(X) >= 20
@@ -286,6 +287,7 @@ def test_study_workspace(tmp_path, capsys):
     _assert_png(tmp_path / "workspace.png")
 
 
+@pytest.mark.slow
 def test_study_monte_carlo(tmp_path, capsys):
     code, out, _ = invoke(capsys, "study", "crc-eai", "monte-carlo", "--arg", "n=2000", "--out", str(tmp_path))
     assert code == 0
@@ -329,6 +331,7 @@ def _both_backends(p, X, monkeypatch):
 
 
 @pytest.mark.parametrize("workspace, w1, n", [("paper", 0.6, 4000), ("paper", 0.0, 1000), ("full", 1.0, 1500)])
+@pytest.mark.slow
 def test_kernel_equals_numpy_path_on_random_designs(workspace, w1, n, monkeypatch):
     p = pkmbench.get_problem("crc-eai", workspace=workspace, w1=w1)
     X = p.lower + np.random.default_rng(20).random((n, 4)) * (p.upper - p.lower)
@@ -437,6 +440,7 @@ def test_reference_evaluate_shapes_and_violation():
 
 @pytest.mark.parametrize("workspace", ["paper", "full"])
 @pytest.mark.parametrize("w1", [0.0, 0.6, 1.0])
+@pytest.mark.slow
 def test_best_known_witness_is_feasible_and_attains_f(workspace, w1, monkeypatch):
     from pkmbench_problems.crc_eai.reference import reference_evaluate
 
@@ -504,6 +508,7 @@ def test_study_monte_carlo_standard_errors_and_labels(tmp_path, capsys):
         assert f"{float(row['mean_max_dp_mm']):.4f} +- {se_dp:.4f}" in out
 
 
+@pytest.mark.slow
 def test_study_fig8_builds_each_run_from_its_own_params(tmp_path, capsys):
     """fig8 simulates each w1's best run with that run's own instance (its workspace), not the CLI's.
 
@@ -578,6 +583,7 @@ def _digest_designs(p, n, seed=77):
 
 
 @pytest.mark.parametrize("workspace, w1", sorted(KERNEL_DIGESTS))
+@pytest.mark.slow
 def test_kernel_bits_unchanged_against_stored_digest(workspace, w1, monkeypatch):
     """The raw kernel's f and violation on 12,022 designs hash to the digest of the earlier kernel.
 

@@ -115,6 +115,7 @@ def test_check_value_jacobian_rows(prob):
 
 
 @pytest.mark.parametrize("x, f, viol, nonzero, f_raw", DESIGN_CHECKS)
+@pytest.mark.slow
 def test_check_values_per_design(prob, x, f, viol, nonzero, f_raw):
     ev = prob.evaluate(x)
     for fv, vv in ((ev.f, ev.violation), prob._evaluate_numpy(np.array([x])), reference_evaluate(prob, [x])):
@@ -163,6 +164,7 @@ def test_isotropy_on_the_axis_examples(prob):
     assert roots[0][1] == pytest.approx(-1.789643950, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_isotropy_on_the_axis_random(prob):
     found = 0
     for a, b, e, _ in _random(prob, 300, 3):
@@ -178,6 +180,7 @@ def test_isotropy_on_the_axis_random(prob):
     assert found > 100
 
 
+@pytest.mark.slow
 def test_axis_formula_matches_svd(prob):
     X = _random(prob, 300, 4)
     pa = point_arrays(X, prob.settings)
@@ -342,6 +345,7 @@ def test_parameters_are_validated():
     assert loose.evaluate((1.2, 1.9, 0.6, 1.2)).f[0] == pytest.approx(1.8074897367, abs=1e-10)
 
 
+@pytest.mark.slow
 def test_conformance():
     check_problem(DeltaCyl)
 

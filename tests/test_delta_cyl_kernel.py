@@ -48,6 +48,7 @@ def _point_by_point(kern, X, s, offsets):
 
 
 @pytest.mark.parametrize("params", [{}, {"kappa_max": 2.0}, {"kappa_max": 1.9}])
+@pytest.mark.slow
 def test_shortcut_changes_no_output(params):
     prob = DeltaCyl(**params)
     kern = problem_module.kernel_module()
@@ -100,6 +101,7 @@ def test_ties_go_to_the_first_point():
     assert np.isin(worst[feas], [1, 3, 5, 11]).sum() > 200  # the largest kappa is a repeated point
 
 
+@pytest.mark.slow
 def test_the_bound_is_above_kappa_and_lets_most_points_go():
     """`_kappa2_bound` holds kappa^2 from above, and is below the design's largest kappa^2 at
     most points near the optimum (where the shortcut skips their eigenvalues)."""

@@ -144,6 +144,7 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
     assert len({r["run_id"] for r in results["dask, one 2-thread worker"]}) == len(sample)
 
 
+@pytest.mark.slow
 def test_specs_are_consumed_lazily(toy):
     pulled = []
 
@@ -189,6 +190,7 @@ def _free_port():
     ("nonsense://x:1", "is not a valid address (unknown address scheme"),
     ("127.0.0.1", "is not a valid address (missing port number"),
 ])
+@pytest.mark.slow
 def test_a_malformed_scheduler_address_is_one_clear_line(address, words):
     with pytest.raises(ConfigError) as info:
         check_scheduler(address)
@@ -201,6 +203,7 @@ def test_a_scheduler_address_where_nothing_listens_is_refused():
         make_executor("dask", "1", scheduler=addr)
 
 
+@pytest.mark.slow
 def test_an_http_server_is_not_taken_for_a_scheduler():
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
     th = threading.Thread(target=server.serve_forever, daemon=True)
@@ -253,6 +256,7 @@ def _children_of(pid):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc and PR_SET_PDEATHSIG")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+@pytest.mark.slow
 def test_the_runs_die_with_their_parent(toy, tmp_path, sig):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(PLUGINS), os.environ.get("PYTHONPATH", "")])}
     parent = subprocess.Popen([sys.executable, "-c", _PARENT], env=env, stderr=subprocess.PIPE)
@@ -349,6 +353,7 @@ def test_progress_on_a_terminal_rewrites_one_line():
     assert [format_duration(s) for s in (0.4, 59, 61, 3600)] == ["0 s", "59 s", "1 min 01 s", "1 h 00 min"]
 
 
+@pytest.mark.slow
 def test_solver_warm_hook_runs_in_the_parent_before_forking_never_in_a_run(toy, tmp_path, capsys,
                                                                              monkeypatch):
     log = tmp_path / "warm.log"
@@ -454,6 +459,7 @@ def leftovers_die(records, seconds=15.0):
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.slow
 def test_a_run_leaves_no_process_behind_when_it_ends_normally(toy, jobs):
     """A run that ends with a record (not by a timeout or death) has its whole process group
     killed: the sleeping child its solver forked dies at once. catches: a group killed only on

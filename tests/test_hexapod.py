@@ -271,6 +271,7 @@ def test_fast_paths_against_per_pose_reference(probs):
 
 
 @pytest.mark.parametrize("backend", ["kernel", "numpy"])
+@pytest.mark.slow
 def test_constraint_vector_rules(probs, backend, monkeypatch):
     """G and the pointwise values, both backends: violation_of(G) == _evaluate's violation bit for bit,
     violation 0 exactly when every g <= 0, V.max == f bit for bit where feasible, all finite, names match.

@@ -64,6 +64,7 @@ def test_no_import_cycle_in_the_three_packages():
     assert _cycles(graph, modules - inits) == []
 
 
+@pytest.mark.slow
 def test_no_submodule_imports_the_package_facade():
     """catches: `from pkmbench import X` (or `from .. import X` reaching pkmbench) inside pkmbench/,
     which ties every layer to the facade's imports (0.2 had 14 such lazy imports)."""
@@ -108,6 +109,7 @@ def _lint(where: Path, pythonpath: Path) -> subprocess.CompletedProcess:
     return subprocess.run([str(lint), "--no-cache"], cwd=where, env=env, capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_import_linter_passes_and_a_planted_upward_import_fails_it(planted, tmp_path):
     """catches: a contract that checks nothing (wrong root package, layers listed bottom-up, a
     missing layer): the planted import from pkmbench.data up to pkmbench.report must break it."""

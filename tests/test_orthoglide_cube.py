@@ -175,6 +175,7 @@ def test_optimum_is_the_boundary_of_the_feasible_set(backend):
     assert list(vr == 0.0) == [True, False, True, False]
 
 
+@pytest.mark.slow
 def test_optimum_on_a_41_cubed_lattice():
     p = OrthoglideCube(n_grid=41)
     x = (L_STAR * (1 + 1e-12), C_STAR, C_STAR, C_STAR)
@@ -203,6 +204,7 @@ def test_joint_range_against_closed_form():
     assert low <= rho.min() < low + 1e-3 and rho.max() == pytest.approx(high, abs=1e-15)
 
 
+@pytest.mark.slow
 def test_inverse_jacobian_against_central_differences_of_the_ik():
     rng = np.random.default_rng(5)
     L = 1.2 + 1.6 * rng.random(300)
@@ -274,6 +276,7 @@ def test_lattice_order_and_parameters():
     assert [v.tex for v in OrthoglideCube().variables] == ["L/L_W", "c_x/L_W", "c_y/L_W", "c_z/L_W"]
 
 
+@pytest.mark.slow
 def test_no_nan_or_warning_anywhere_in_the_box_and_at_singular_points():
     p = OrthoglideCube()
     corners = np.array(list(itertools.product((1.0, 3.0), (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0))))
@@ -329,6 +332,7 @@ def _boundary_designs(n, seed):
     return np.vstack([np.column_stack([hi * (1 - 1e-9), c]), np.column_stack([hi * (1 + 1e-9), c])]), len(c)
 
 
+@pytest.mark.slow
 def test_paths_against_reference_near_the_boundary():
     p = OrthoglideCube()
     X, n = _boundary_designs(40, 11)
@@ -356,6 +360,7 @@ def test_paths_against_reference_on_random_designs(n_grid, n):
     np.testing.assert_array_equal(ev.f, f_ref)
 
 
+@pytest.mark.slow
 def test_kernel_against_numpy_path():
     if "numba" not in BACKENDS:
         pytest.skip("the kernel is off (numba missing or PKMBENCH_NO_NUMBA=1)")
@@ -391,6 +396,7 @@ def test_best_known_contract():
     assert OrthoglideCube.default_budget == 10_000
 
 
+@pytest.mark.slow
 def test_study_diagonal_against_closed_form(tmp_path, monkeypatch):
     p = OrthoglideCube()
     data = transmission_data(p, WITNESS, n_diag=21, n_face=5)

@@ -159,6 +159,7 @@ def test_jacobian_against_central_differences(probs):
     assert worst < 1e-8
 
 
+@pytest.mark.slow
 def test_kernel_and_numpy_against_the_reference_per_pose():
     """catches: the kernel or numpy path drifting from the separately written reference.
 
@@ -193,6 +194,7 @@ def test_kernel_and_numpy_against_the_reference_per_pose():
     assert total == 2000
 
 
+@pytest.mark.slow
 def test_whole_designs_against_the_reference(probs):
     """catches: a wrong aggregation over poses (sum of terms, max of kappa, f = inf rule)."""
     for k, key in enumerate(INSTANCES):

@@ -215,6 +215,7 @@ def test_published_results_beside_measured(tmp_path):
     assert any(r.startswith("paper-pso,best,1.0277,1.028") for r in rows)
 
 
+@pytest.mark.slow
 def test_grid_table_and_per_instance_regret(tmp_path):
     store = ResultsStore(tmp_path)
     store.prepare({"command": "fixture"})
@@ -245,6 +246,7 @@ def _rec2(solver, k, fun, instance="toy-sphere", problem="toy-sphere", params=No
             "best_known": None, "versions": {}}
 
 
+@pytest.mark.slow
 def test_a_run_beating_the_best_known_value_is_warned_at_the_top_and_in_captions(tmp_path, toy):
     """catches: a run below the declared best-known value that stays silent (issue 23: targets and
     regret then use the wrong f*), a warning only deep in the report, noise (1e-12 below f* = 0,

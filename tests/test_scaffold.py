@@ -61,6 +61,7 @@ def test_bad_paths_are_one_line(capsys, tmp_path):
     assert [p.name for p in (tmp_path / "full").iterdir()] == ["notes.txt"]
 
 
+@pytest.mark.slow
 def test_generated_package_without_solver(tmp_path, monkeypatch):
     root = tmp_path / "My-Plugin"
     res = CliRunner().invoke(new_plugin_cmd, [str(root), "--problem", "my-pkm"])
@@ -93,6 +94,7 @@ def test_generated_package_without_solver(tmp_path, monkeypatch):
             sys.modules.pop(mod, None)
 
 
+@pytest.mark.slow
 def test_generated_solver_conforms(tmp_path, monkeypatch):
     root = tmp_path / "plug"
     res = CliRunner().invoke(new_plugin_cmd, [str(root), "--problem", "my-pkm", "--solver", "my-search",

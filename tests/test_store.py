@@ -183,6 +183,7 @@ def _prepare_many(path, worker, n):
         store.prepare({"command": f"worker {worker} call {i}"})
 
 
+@pytest.mark.slow
 def test_concurrent_prepares_keep_every_invocation(tmp_path):
     ctx = mp.get_context("fork")
     procs = [ctx.Process(target=_prepare_many, args=(tmp_path, w, 5)) for w in range(12)]

@@ -16,6 +16,7 @@ def _recs(out):
     return [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
 
 
+@pytest.mark.slow
 def test_a_plugin_suite_is_listed_and_runs(toy, tmp_path, capsys):
     """catches: a suite missing from `list suites`, the budget precedence wrong (instance, then
     problem, then solver), an instance's best-known value not recorded or not used, per-instance
@@ -86,6 +87,7 @@ def test_more_seeds_and_another_solver_reuse_every_stored_run(toy, tmp_path, cap
     assert {r["runs"] for i in summary["instances"].values() for r in i["rows"]} == {3}
 
 
+@pytest.mark.slow
 def test_the_default_results_directory_is_stable(toy, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     for seeds in ("1", "2"):
@@ -96,6 +98,7 @@ def test_the_default_results_directory_is_stable(toy, tmp_path, capsys, monkeypa
     assert len(_recs(tmp_path / "pkmbench-results" / "toy-suite")) == 6
 
 
+@pytest.mark.slow
 def test_python_benchmark_and_load(toy, tmp_path):
     df = pkmbench.benchmark("toy-random", problems="toy-sphere,toy-constrained", out=tmp_path / "py",
                             seeds=2, budget=30, report=False)

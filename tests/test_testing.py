@@ -20,6 +20,11 @@ from pkmbench.testing import (
 BAD = Path(__file__).parent / "badplugins"
 BUDGET = 60  # evaluations per solver run on the toy problems: enough for every check, and fast
 BUDGETS = {"nevergrad-ngopt": 30}  # refits a surrogate at each batch of 30 after the first
+# the checks that run a solver several times, start a fresh interpreter or compile: CI runs them
+# for every built-in, the quick local loop (-m "not slow") only the cheap ones
+SLOW_CHECKS = {"check_solver_warm", "check_solver_cheap_import", "check_problem_cheap_import",
+               "check_solver_reproducible", "check_solver_seeds_differ", "check_solver_stops_at_budget",
+               "check_solver_improves", "check_solver_infeasible_start", "check_problem_picklable"}
 
 
 def _declared(group: str) -> set[str]:
@@ -49,7 +54,8 @@ def _cases(kind: str):
             yield pytest.param(name, "loads", str(e), id=f"{name}-loads")
             continue
         for cname, c in checks:
-            yield pytest.param(name, cname, c, id=f"{name}-{cname}")
+            marks = (pytest.mark.slow,) if cname in SLOW_CHECKS else ()
+            yield pytest.param(name, cname, c, id=f"{name}-{cname}", marks=marks)
 
 
 def test_every_builtin_is_registered():
@@ -170,6 +176,7 @@ PATTERN = {  # (name, kind) -> the first failure, up to numbers drawn from the s
 
 
 @pytest.mark.parametrize("name, kind", list(EXACT), ids=[n for n, _ in EXACT])
+@pytest.mark.slow
 def test_broken_plugin_fails_with_its_sentence(bad, name, kind):
     assert _first_failure(name, kind) == EXACT[name, kind]
 
@@ -198,6 +205,7 @@ ONLY = {  # one breach each: exactly these checks fail (the contract-gated ones 
 
 
 @pytest.mark.parametrize("name", list(ONLY))
+@pytest.mark.slow
 def test_broken_plugin_fails_only_its_check(bad, name):
     kind, expected = ONLY[name]
     assert _failed(name, kind) == expected
@@ -421,6 +429,7 @@ def test_parametrize_with_checks_params(bad):
         parametrize_with_checks([good, 3])
 
 
+@pytest.mark.slow
 def test_parametrize_with_checks_in_a_plugins_test_suite(bad, tmp_path):
     """A plugin's own suite run by pytest: its breach marked xfail is an expected failure, a stale
     mark on a passing check fails the run (strict), every other check passes.
@@ -456,6 +465,7 @@ def test_parametrize_with_checks_in_a_plugins_test_suite(bad, tmp_path):
 ROOT = Path(__file__).parents[1]
 
 
+@pytest.mark.slow
 def test_readme_plugin_example_passes_pkmbench_check(tmp_path):
     """The README's "Writing a plugin" code block, installed as a plugin through a registry entry
     (a dist-info's entry points), passes every check of `pkmbench check` for both its problem and
