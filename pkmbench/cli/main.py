@@ -374,10 +374,16 @@ _plugin_commands()
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``pkmbench`` script; user errors exit 2 with one line on stderr."""
+    from ..run.executors.isolation import check_interrupt, honour_signals
+
     try:
-        cli.main(args=argv, prog_name="pkmbench", standalone_mode=False)
-    except click.exceptions.Abort:
-        click.echo("aborted", err=True)
+        with honour_signals():  # SIGINT and SIGTERM: honoured in every phase, never lost in a fork
+            cli.main(args=argv, prog_name="pkmbench", standalone_mode=False)
+            check_interrupt()  # one that arrived while something could not be interrupted
+    except (click.exceptions.Abort, KeyboardInterrupt):  # click turns KeyboardInterrupt into Abort
+        from ..run.benchmark import interrupted_line
+
+        click.echo(f"pkmbench: {interrupted_line()}", err=True)
         sys.exit(130)
     except click.ClickException as e:
         e.show()
@@ -386,8 +392,6 @@ def main(argv: list[str] | None = None) -> None:
 
         click.echo(f"pkmbench: error: {e}", err=True)
         sys.exit(3 if isinstance(e, StoreError) else 2)
-    except KeyboardInterrupt:
-        sys.exit(130)
 
 
 def script() -> None:

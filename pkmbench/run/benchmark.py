@@ -10,12 +10,37 @@ from ..data.manifest import PlanIndex
 from ..data.schema import normalize as normalize_record
 from ..data.store import ResultsStore
 from .executors import warm_plugins
+from .executors.isolation import check_interrupt, clear_interrupt, honour_signals
+from .executors.local import check_warm
 from .plan import Plan, plan_description
 from .reuse import reuse_plan
 from .runner import run_benchmark
 from .versions import current_versions
 
-__all__ = ["default_out", "execute_plan"]
+__all__ = ["default_out", "execute_plan", "interrupted_line"]
+
+#: what the last `execute_plan` of this process knows, for `interrupted_line`
+_last: dict[str, Any] = {}
+
+
+def interrupted_line() -> str:
+    """The line to print when the process is interrupted (SIGINT/SIGTERM) in any phase.
+
+    ``interrupted: N of M runs are stored in OUT; ...`` once a benchmark's plan is known
+    (N counted from the store), otherwise a line saying that no run had started.
+    """
+    out, planned = _last.get("out"), _last.get("planned")
+    if out is None:
+        return "interrupted before any run started; nothing was stored"
+    stored = _last.get("stored")
+    if stored is None:
+        try:
+            ids = PlanIndex(_last["description"]).covered(ResultsStore(out).records())
+            stored = len(ids)
+        except Exception:  # noqa: BLE001 - the count is a courtesy
+            stored = "?"
+    return (f"interrupted: {stored} of {planned} runs are stored in {out}; "
+            "run the same command again to resume")
 
 
 def default_out(suite: str | None, problems: Sequence[str]) -> Path:
@@ -31,7 +56,24 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
 
     Returns a dict with ``reused``, ``ran``, ``failed`` (planned runs whose stored record
     failed), ``ids`` (the planned run ids) and ``interrupted``.
+
+    SIGINT and SIGTERM are honoured in every phase (`honour_signals`): during the runs they
+    end them (``interrupted`` is True, the stored records stay); before, the interruption
+    propagates (`KeyboardInterrupt`; `interrupted_line` says what is stored). A plugin that
+    does not ship with pkmbench has its ``warm()`` checked in an isolated child first
+    (`check_warm`, with the executor's timeout and memory limit): a failure there is one
+    `ContractError` line naming the plugin and the hook, before any run.
     """
+    _last.clear()
+    _last.update(out=out, planned=plan.count, description=plan_description(plan))
+    with honour_signals():
+        return _execute_plan(plan, out, executor, command=command, wait=wait, rerun=rerun,
+                             reuse_stale=reuse_stale, echo=echo, progress=progress)
+
+
+def _execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bool, rerun: bool,
+                  reuse_stale: bool, echo: Callable[[str], None], progress: Any) -> dict[str, Any]:
+    check_interrupt()  # a signal during start-up
     store = ResultsStore(out)
     with store.lock(wait=wait, on_wait=echo):
         note = store.prepare({"command": command, "master_seed": plan.config.master_seed,
@@ -48,8 +90,10 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
             for var in plan.variants:  # versions are read once here, not in every child
                 for inst in plan.instances:
                     current_versions(inst.problem_name, var.solver)
+            # a plugin that does not ship with pkmbench: its warm() in an isolated child
+            check_warm(plan.plugins(), getattr(executor, "timeout", None), getattr(executor, "memory_mb", None))
             # kernels compiled and libraries imported once, where the runs will start
-            # from (here before forking; on Dask, in each worker's fork server)
+            # from (here before forking, built-in plugins only; on Dask, in each worker's launcher)
             warm = getattr(executor, "warm", None)
             if callable(warm):
                 warm(plan.plugins())
@@ -59,9 +103,12 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
             progress.start(plan.count, plan.count - info.todo)
         interrupted = False
         try:
+            check_interrupt()
             run_benchmark(todo(), store, executor, on_record=progress)
+            check_interrupt()  # a signal during the last record's storing
         except KeyboardInterrupt:
             interrupted = True
+            clear_interrupt()
         finally:
             if progress is not None:
                 progress.close()
@@ -69,6 +116,7 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
         ids = PlanIndex(plan_description(plan)).covered(stored_now)
         recs = [normalize_record(r) for r in stored_now if r["run_id"] in ids]
     failed = [r for r in recs if r.get("status") != "ok"]
+    _last["stored"] = len(recs)
     return {"reused": info.reused, "todo": info.todo, "stored": len(recs), "failed": failed,
             "ids": ids, "interrupted": interrupted, "planned": plan.count}
 

@@ -14,12 +14,39 @@ import numpy as np
 
 from ..data.schema import canonical as _canonical, instance_name
 from ..errors import ConfigError, ContractError
-from ..plugin.problem import BestKnown, Problem
+from ..plugin.problem import BestKnown
 from ..plugin.registry import get_problem, problems as _problems, solvers as _solvers
 from ..plugin.suite import Instance
 
 __all__ = ["MAX_BUDGET", "RunSpec", "BenchmarkConfig", "SolverVariant", "Plan", "plan", "specs_for",
-           "ResolvedInstance", "resolve_instance", "problem_instances", "plan_description"]
+           "ProblemFacts", "ResolvedInstance", "resolve_instance", "problem_instances", "plan_description",
+           "builtin", "plugin_call"]
+
+#: the top-level modules whose plugins ship with pkmbench and run in the parent process
+BUILTIN_MODULES = frozenset({"pkmbench", "pkmbench_problems", "pkmbench_solvers"})
+
+
+def builtin(cls: Any) -> bool:
+    """Whether a plugin class ships with pkmbench (its code is trusted to run unisolated)."""
+    return str(getattr(cls, "__module__", "")).split(".")[0] in BUILTIN_MODULES
+
+
+def plugin_call(fn: Any, *args: Any, trusted: bool, what: str, hook: str, timeout: float | None = None,
+                memory_mb: int | None = None) -> Any:
+    """``fn(*args)`` here when ``trusted`` (built-in plugins only), else in an isolated child with a
+    run's limits (`pkmbench.run.executors.isolation.call_isolated`): a plugin's construction,
+    ``best_known`` or ``warm`` never crashes, hangs or exhausts the parent."""
+    if trusted:
+        return fn(*args)
+    from .executors.isolation import call_isolated
+
+    return call_isolated(fn, *args, what=what, hook=hook, timeout=timeout, memory_mb=memory_mb)
+
+
+def _stage(what: str, hook: str) -> None:
+    from .executors.isolation import hook_stage
+
+    hook_stage(what, hook)
 
 
 #: the largest evaluation budget accepted per run
@@ -151,6 +178,7 @@ def _variants(name: str, given: Mapping[str, Any]) -> list[SolverVariant]:
     out, seen = [], set()
     for combo in itertools.product(*grid.values()):
         chosen = dict(zip(keys, combo))
+        _stage(f"solver {name!r}", "construction")
         solver = cls(**chosen)
         key = _canonical(solver.options)
         if key in seen:
@@ -160,11 +188,24 @@ def _variants(name: str, given: Mapping[str, Any]) -> list[SolverVariant]:
     return out
 
 
-def plan(config: BenchmarkConfig) -> Plan:
+def plan(config: BenchmarkConfig, *, timeout: float | None = None, memory_mb: int | None = None) -> Plan:
     """Resolve and validate every instance and solver option; nothing runs and nothing is written.
 
-    Raises `ConfigError` / `UnknownNameError` for anything unacceptable.
+    The plugins' code this needs (each problem's construction and ``best_known``, each
+    solver variant's construction) runs in a child process with a run's isolation,
+    ``timeout`` (per hook, seconds) and ``memory_mb`` unless every plugin of the plan ships
+    with pkmbench (`builtin`); see `plugin_call`.
+
+    Raises `ConfigError` / `UnknownNameError` for anything unacceptable, `ContractError`
+    (one line naming the plugin and the hook) for a plugin that fails there.
     """
+    trusted = all(builtin(_problems.get(i.problem)) for i in config.instances) and \
+        all(builtin(_solvers.get(s)) for s in config.solvers)
+    return plugin_call(_plan_here, config, trusted=trusted, what="the plan", hook="construction",
+                       timeout=timeout, memory_mb=memory_mb)
+
+
+def _plan_here(config: BenchmarkConfig) -> Plan:
     instances = [resolve_instance(i) for i in config.instances]
     names = [i.name for i in instances]
     if len(set(names)) != len(names):
@@ -212,12 +253,22 @@ def specs_for(problem: str, solvers: Sequence[str] | str, *, params: Mapping[str
     return list(plan(cfg).specs())
 
 
-@dataclass
-class ResolvedInstance:
-    """An instance with its problem built and every parameter resolved."""
+@dataclass(frozen=True)
+class ProblemFacts:
+    """What a plan keeps of a built problem (picklable: built in an isolated child for a plugin)."""
 
     name: str
-    problem: Problem
+    params: dict[str, Any]
+    n_obj: int
+    default_budget: int | None
+
+
+@dataclass
+class ResolvedInstance:
+    """An instance with its problem built (`ProblemFacts`) and every parameter resolved."""
+
+    name: str
+    problem: ProblemFacts
     params: dict[str, Any]
     best_known: BestKnown | None
     default_budget: int | None
@@ -233,8 +284,15 @@ class ResolvedInstance:
 
 
 def resolve_instance(inst: Instance) -> ResolvedInstance:
-    """Build the instance's problem (validating its parameters) and its best-known data."""
+    """Build the instance's problem (validating its parameters) and its best-known data.
+
+    Runs the plugin's code here: `plan` calls it in an isolated child for plugins that do
+    not ship with pkmbench.
+    """
+    what = f"problem {inst.problem!r}"
+    _stage(what, "construction")
     prob = get_problem(inst.problem, **dict(inst.params))
+    _stage(what, "best_known()")
     try:
         bk = prob.best_known()
     except Exception as e:
@@ -246,11 +304,13 @@ def resolve_instance(inst: Instance) -> ResolvedInstance:
     if inst.best_known is not None:
         bk = BestKnown(float(inst.best_known), None if bk is None else bk.x,
                        f"given by the instance {inst.name!r}")
+    _stage(what, "pareto_reference()")
     if bk is None and prob.n_obj > 1 and prob.pareto_reference() is not None:
         # a multi-objective run's value is COCO's indicator difference to the reference set: 0 there
         bk = BestKnown(0.0, None, "the reference set (indicator difference 0)", False)
     budget = inst.default_budget if inst.default_budget is not None else prob.default_budget
-    return ResolvedInstance(inst.name, prob, dict(prob.params), bk, budget, inst.description)
+    facts = ProblemFacts(prob.name, dict(prob.params), int(prob.n_obj), prob.default_budget)
+    return ResolvedInstance(inst.name, facts, dict(prob.params), bk, budget, inst.description)
 
 
 def _parse(p: Any, value: Any, where: str) -> Any:
@@ -263,13 +323,23 @@ def _parse(p: Any, value: Any, where: str) -> Any:
 
 
 def problem_instances(problems: Sequence[str], params: Mapping[str, Any],
-                      grid: Sequence[tuple[str, Sequence[str]]] = ()) -> list[Instance]:
+                      grid: Sequence[tuple[str, Sequence[str]]] = (), *, timeout: float | None = None,
+                      memory_mb: int | None = None) -> list[Instance]:
     """Instances for ``--problem A,B --param K=V --grid K=V1,V2 ...``.
 
     Each problem gets the cross product of the grid values; an instance is named
     ``problem`` or ``problem[k=v,...]`` after the parameters given on the command line.
     A grid value that repeats another after validation (``0.5`` and ``0.50``) is refused.
+    The problems are built as in `plan` (isolated for plugins that do not ship with pkmbench).
     """
+    trusted = all(builtin(_problems.get(p)) for p in problems)
+    return plugin_call(_problem_instances, list(problems), dict(params), list(grid), trusted=trusted,
+                       what=f"problem {problems[0]!r}" if problems else "the problems", hook="construction",
+                       timeout=timeout, memory_mb=memory_mb)
+
+
+def _problem_instances(problems: Sequence[str], params: Mapping[str, Any],
+                       grid: Sequence[tuple[str, Sequence[str]]]) -> list[Instance]:
     keys = [k for k, _ in grid]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"--grid names {sorted(k for k in keys if keys.count(k) > 1)[0]!r} twice")
@@ -293,6 +363,7 @@ def problem_instances(problems: Sequence[str], params: Mapping[str, Any],
                 seen[canon] = v
         for combo in itertools.product(*[vals for _, vals in grid]):
             given = {**params, **dict(zip(keys, combo))}
+            _stage(f"problem {pname!r}", "construction")
             prob = cls(**given)
             shown = {k: prob.params[k] for k in given}
             label = instance_name(pname, shown)

@@ -16,7 +16,10 @@ from .counting import CountedProblem, Ledger, ledger
 from .plan import RunSpec
 from .versions import current_versions
 
-__all__ = ["execute", "failed_record", "run_benchmark"]
+__all__ = ["GLOBAL_RNG_KEY", "execute", "failed_record", "run_benchmark", "seed_global_rngs"]
+
+#: the last spawn-key word of the seed sequence the process-global random states are seeded from
+GLOBAL_RNG_KEY = 0x676C6F62  # "glob": no solver spawns that many children of its run's sequence
 
 
 def _base_record(spec: RunSpec) -> dict[str, Any]:
@@ -92,7 +95,34 @@ def _one_thread() -> Any:
     return threadpool_limits(limits=1)
 
 
+def seed_global_rngs(spec: RunSpec) -> None:
+    """Seed numpy's legacy global state and ``random``'s from the run's seed, before any plugin code.
+
+    From ``SeedSequence(master_seed, spawn_key=(k, GLOBAL_RNG_KEY))``: a sequence of the run's
+    own, independent of the Generator the solver gets (whose stream is unchanged), so that a
+    plugin drawing from ``np.random`` or ``random`` gets independent runs, reproducible and the
+    same under every executor (the conformance checks still warn about it:
+    `pkmbench.plugin.globalrng`).
+    """
+    import random
+
+    words = np.random.SeedSequence(spec.master_seed, spawn_key=(spec.run_index, GLOBAL_RNG_KEY)
+                                   ).generate_state(4)
+    np.random.set_state(np.random.RandomState(np.random.MT19937(words)).get_state())
+    random.seed(int.from_bytes(words.tobytes(), "little"))
+
+
 def execute(spec: RunSpec, problem: Any = None, solver: Any = None) -> dict[str, Any]:
+    """Run one spec to its record (see `_execute`), the global random states seeded for the run
+    (`seed_global_rngs`) and restored afterwards, so that an in-process run leaves them as found."""
+    from ..plugin.globalrng import preserved_global_rng
+
+    with preserved_global_rng():
+        seed_global_rngs(spec)
+        return _execute(spec, problem, solver)
+
+
+def _execute(spec: RunSpec, problem: Any = None, solver: Any = None) -> dict[str, Any]:
     """Run one spec to its record. Never raises for anything a plugin does (Exceptions).
 
     ``problem`` and ``solver`` may be given as instances (unregistered ones too);

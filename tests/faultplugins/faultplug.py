@@ -128,3 +128,134 @@ class UnsafeSolver(Solver):
         while problem.remaining > 0:
             problem.evaluate(rng.uniform(problem.lower, problem.upper, (5, problem.dim)))
         return {"nit": 4, "message": "shared state overwritten" if clash else "done"}
+
+
+# -- plugins for tests/test_isolation_hooks.py, test_signals.py and the run-tree tests ----------
+
+HOOK_FAULTS = ("raise", "segfault", "exit0", "sysexit", "hang", "memory")
+
+
+def _mark() -> None:
+    """Create the file named by FAULTPLUG_MARK (an event a test waits for), if set."""
+    path = os.environ.get("FAULTPLUG_MARK")
+    if path:
+        with open(path, "a") as f:
+            f.write(f"{os.getpid()}\n")
+
+
+def _commit(how):
+    _mark()
+    if how == "raise":
+        raise ValueError("injected hook failure")
+    if how == "segfault":
+        faulthandler.disable()
+        ctypes.string_at(0)
+    if how == "exit0":
+        os._exit(0)
+    if how == "sysexit":
+        sys.exit(3)
+    if how == "hang":
+        while True:
+            time.sleep(3600)
+    if how == "memory":
+        np.ones(2**31, dtype=np.uint8)  # 2 GiB, far above the tests' limit
+
+
+class HookFault(Problem):
+    """The sphere, with one hook (parameter ``hook``) committing the fault ``how``."""
+
+    name: ClassVar[str] = "fault-hook"
+    description: ClassVar[str] = "2-D sphere whose hook `hook` commits the fault `how`"
+    parameters: ClassVar[dict[str, Param]] = {
+        "hook": Param("none", str, choices=("none", "_variables", "__init__", "best_known", "warm")),
+        "how": Param("raise", str, choices=HOOK_FAULTS),
+    }
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        if self.params["hook"] == "__init__":
+            _commit(self.params["how"])
+
+    def _variables(self):
+        if self.params["hook"] == "_variables":
+            _commit(self.params["how"])
+        return [Variable("x0", -1.0, 1.0), Variable("x1", -1.0, 1.0)]
+
+    def best_known(self):
+        if self.params["hook"] == "best_known":
+            _commit(self.params["how"])
+        return None
+
+    def warm(self):
+        if self.params["hook"] == "warm":
+            _commit(self.params["how"])
+
+    def _evaluate(self, X):
+        return (X ** 2).sum(axis=1), np.zeros(len(X))
+
+
+class GlobalRngSolver(Solver):
+    """Random search that draws from the global states (np.random and random) besides its Generator."""
+
+    name: ClassVar[str] = "fault-globalrng"
+    description: ClassVar[str] = "random search drawing from np.random and random; infeasible: ignored"
+    options: ClassVar[dict[str, Param]] = {}
+    default_budget: ClassVar[int | None] = 10
+
+    def _minimize(self, problem, budget, rng):
+        import random
+
+        a, b = np.random.random(), random.random()
+        while problem.remaining > 0:
+            problem.evaluate(rng.uniform(problem.lower, problem.upper, (5, problem.dim)))
+        return {"nit": 2, "message": f"{a!r} {b!r}"}
+
+
+class ForkingSolver(Solver):
+    """Random search whose run starts a child sleeping 30 s and one in a session of its own (setsid)
+    that does the same; its message is the two pids."""
+
+    name: ClassVar[str] = "fault-forker"
+    description: ClassVar[str] = "random search leaving two sleeping processes behind; infeasible: ignored"
+    options: ClassVar[dict[str, Param]] = {}
+    default_budget: ClassVar[int | None] = 10
+
+    def _minimize(self, problem, budget, rng):
+        r, w = os.pipe()
+        plain = os.fork()
+        if plain == 0:
+            os.close(r)
+            time.sleep(30)
+            os._exit(0)
+        middle = os.fork()
+        if middle == 0:  # the session leader's parent exits at once: it is an orphan
+            os.close(r)
+            leader = os.fork()
+            if leader == 0:
+                os.setsid()
+                os.write(w, f"{os.getpid()}\n".encode())
+                time.sleep(30)
+                os._exit(0)
+            os._exit(0)
+        os.close(w)
+        os.waitpid(middle, 0)
+        with os.fdopen(r) as f:
+            leader = int(f.readline())
+        while problem.remaining > 0:
+            problem.evaluate(rng.uniform(problem.lower, problem.upper, (5, problem.dim)))
+        return {"nit": 2, "message": f"{plain} {leader}"}
+
+
+class SleepySolver(Solver):
+    """Random search that sleeps ``delay`` seconds per run (a benchmark that takes a while)."""
+
+    name: ClassVar[str] = "fault-sleepy"
+    description: ClassVar[str] = "random search sleeping `delay` s per run; infeasible: ignored"
+    options: ClassVar[dict[str, Param]] = {"delay": Param(0.05, float, 0.0)}
+    default_budget: ClassVar[int | None] = 10
+
+    def _minimize(self, problem, budget, rng):
+        time.sleep(self.options["delay"])
+        while problem.remaining > 0:
+            problem.evaluate(rng.uniform(problem.lower, problem.upper, (5, problem.dim)))
+        return {"nit": 2, "message": "done"}

@@ -100,7 +100,7 @@ def main(fd: int, parent_pid: int) -> None:
             sys.path[:] = msg[1]
             ch.send(("ok", os.getpid()))
         elif op == "warm":
-            warm_plugins(msg[1], warmed)
+            warm_plugins(msg[1], warmed, builtin_only=False)  # this process is the disposable one
             ch.send(("ok", os.getpid()))
         elif op == "run":
             _, task, spec, timeout, memory_mb = msg

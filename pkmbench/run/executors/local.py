@@ -13,15 +13,22 @@ from typing import Any
 
 from ...plugin.registry import get_problem, get_solver
 from ..plan import RunSpec
-from .isolation import Task, local_context, run_children, sigterm_raises
+from .isolation import Task, end_descendants, honour_signals, local_context, run_children
 
-__all__ = ["Plugin", "ProcessExecutor", "SerialExecutor", "by_name", "spec_plugins", "warm_plugin",
-           "warm_plugins"]
+__all__ = ["Plugin", "ProcessExecutor", "SerialExecutor", "by_name", "check_warm", "spec_plugins",
+           "warm_plugin", "warm_plugins"]
 
 Plugin = tuple[str, str, dict[str, Any]]  # ("problem", name, params) or ("solver", name, options)
 
 
-def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | None = None) -> None:
+def _plugin_class(kind: str, name: str) -> Any:
+    from ...plugin.registry import problems, solvers
+
+    return (problems if kind == "problem" else solvers).get(name)
+
+
+def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | None = None,
+                builtin_only: bool = True) -> None:
     """Call the ``warm()`` hook of a problem instance or solver variant once, before its runs start.
 
     ``warm`` compiles or loads what the first evaluation or generation would (a JIT
@@ -30,7 +37,21 @@ def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | N
     of the local executor, or the run launcher of a Dask worker; an error there is left
     for the runs to record. ``kind`` is ``"problem"`` or ``"solver"``; ``params`` are the
     instance's parameters or the variant's options; ``done`` collects what was warmed.
+
+    With ``builtin_only`` (the default) only plugins that ship with pkmbench are warmed
+    (`pkmbench.run.plan.builtin`): any other plugin's code never runs unisolated in this
+    process (`pkmbench.run.benchmark.execute_plan` checks its ``warm`` in an isolated child,
+    whose on-disk caches, numba's say, the runs then find). A Dask worker's launcher, itself
+    a disposable child, warms every plugin.
     """
+    if builtin_only:
+        from ..plan import builtin
+
+        try:
+            if not builtin(_plugin_class(kind, name)):
+                return
+        except Exception:  # noqa: BLE001 - not loadable: the isolated run reports it
+            return
     if done is not None:
         key = kind + name + json.dumps(params, sort_keys=True, default=str)
         if key in done:
@@ -45,10 +66,49 @@ def warm_plugin(kind: str, name: str, params: dict[str, Any], done: set[str] | N
         pass
 
 
-def warm_plugins(plugins: Iterable[Plugin | list[Any]], done: set[str] | None = None) -> None:
-    """`warm_plugin` for each ``(kind, name, params)``; ``done`` as there."""
+def warm_plugins(plugins: Iterable[Plugin | list[Any]], done: set[str] | None = None,
+                 builtin_only: bool = True) -> None:
+    """`warm_plugin` for each ``(kind, name, params)``; ``done`` and ``builtin_only`` as there."""
     for kind, name, params in plugins:
-        warm_plugin(kind, name, params, done)
+        warm_plugin(kind, name, params, done, builtin_only)
+
+
+def _warm_all(plugins: list[Plugin]) -> None:
+    """In an isolated child: each plugin's construction and ``warm()``, each named before it runs."""
+    from .isolation import hook_stage
+
+    for kind, name, params in plugins:
+        what = f"{kind} {name!r}"
+        hook_stage(what, "construction")
+        plugin = (get_problem if kind == "problem" else get_solver)(name, **params)
+        warm = getattr(plugin, "warm", None)
+        if callable(warm):
+            hook_stage(what, "warm()")
+            warm()
+
+
+def check_warm(plugins: Iterable[Plugin], timeout: float | None = None, memory_mb: int | None = None) -> None:
+    """Warm each plugin that does not ship with pkmbench once, in one isolated child with a run's
+    ``timeout`` (per hook) and ``memory_mb``; `ContractError` (one line, naming the plugin and the
+    hook) if one crashes, exits, hangs or raises there."""
+    from ..plan import builtin
+    from .isolation import call_isolated
+
+    todo, seen = [], set()
+    for kind, name, params in plugins:
+        key = kind + name + json.dumps(params, sort_keys=True, default=str)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            if builtin(_plugin_class(kind, name)):
+                continue
+        except Exception:  # noqa: BLE001 - not loadable: the runs record it
+            continue
+        todo.append((kind, name, dict(params)))
+    if todo:
+        call_isolated(_warm_all, todo, what=f"{todo[0][0]} {todo[0][1]!r}", hook="warm()", timeout=timeout,
+                      memory_mb=memory_mb)
 
 
 def spec_plugins(spec: RunSpec) -> list[Plugin]:
@@ -89,13 +149,37 @@ class SerialExecutor(_WarmsHere):
 
     Not isolated: a plugin that crashes, exits or hangs takes the benchmark with it,
     and no timeout or memory limit applies. For debugging (breakpoints, profilers).
+    Still, nothing a run starts outlives it: this process is a child subreaper while the
+    runs go on, and after each run every process it started (children, their orphans,
+    a grandchild in a session of its own) is killed and reaped; children this process
+    had before the run are left alone.
     """
 
     name = "in-process"
 
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
-        for spec in specs:
-            yield spec, task(spec)
+        with honour_signals():
+            yield from self._run(task, specs)
+
+    def _run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
+        from .isolation import _children, _prctl, _PR_SET_CHILD_SUBREAPER, become_subreaper
+        import os
+
+        from .isolation import check_interrupt
+
+        subreaper = become_subreaper()
+        try:
+            for spec in specs:
+                check_interrupt()  # a signal a plugin swallowed is honoured between runs
+                before = _children(os.getpid())
+                try:
+                    rec = task(spec)
+                finally:
+                    end_descendants(keep=before)
+                yield spec, rec
+        finally:
+            if subreaper:
+                _prctl(_PR_SET_CHILD_SUBREAPER, 0)
 
 
 class ProcessExecutor(_WarmsHere):
@@ -122,6 +206,6 @@ class ProcessExecutor(_WarmsHere):
     def run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
         """Yield ``(spec, record)`` as runs finish; a plugin not warmed yet is warmed here first."""
         warmed = self._warmed
-        with sigterm_raises():
+        with honour_signals():  # SIGINT/SIGTERM: KeyboardInterrupt/Terminated, never lost in a fork
             yield from run_children(self.ctx, task, specs, self.jobs, self.timeout, self.memory_mb,
                                     before_start=lambda spec: warm_plugins(spec_plugins(spec), warmed))
