@@ -209,3 +209,45 @@ def test_a_stuck_worker_is_restarted_and_the_cluster_goes_on(faulty, cluster):
     assert [r["status"] for _, r in DaskExecutor(1, scheduler=cluster.scheduler_address).run(execute, more)] \
         == ["ok", "ok"]
 
+
+
+def _executor(kind, cluster):
+    return {"jobs0": lambda: SerialExecutor(), "jobs2": lambda: ProcessExecutor(2),
+            "dask": lambda: DaskExecutor(1, scheduler=cluster.scheduler_address)}[kind]()
+
+
+def test_a_plugin_drawing_from_the_global_rngs_gets_independent_runs_alike_everywhere(faulty, cluster):
+    """fault-globalrng reports one draw of np.random and one of random per run (its message).
+    catches: runs forked from one parent state (0.2: every run under --jobs 2 drew the same
+    values), an executor that seeds otherwise (other values under --jobs 0 or Dask), seeding
+    that is not reproducible, or seeding that disturbs the run's own Generator (x and fun
+    differ from the solver's seeded stream: compared with a run of fault-solver's sibling)."""
+    specs = _specs("fault-sphere", "fault-globalrng", seeds=3, budget=10)
+    got = {kind: {s.run_id: r for s, r in _executor(kind, cluster).run(execute, iter(specs))}
+           for kind in ("jobs0", "jobs2", "dask")}
+    again = {s.run_id: r for s, r in SerialExecutor().run(execute, iter(specs))}
+    msgs = [got["jobs0"][s.run_id]["message"] for s in specs]
+    assert len(set(msgs)) == 3 and all(len(m.split()) == 2 for m in msgs)
+    for kind, recs in got.items():
+        assert [recs[s.run_id]["message"] for s in specs] == msgs, kind
+        assert [recs[s.run_id]["x"] for s in specs] == [again[s.run_id]["x"] for s in specs], kind
+    assert [again[s.run_id]["message"] for s in specs] == msgs
+    # the global draws are not the run Generator's first draws (an independent sequence)
+    first = [float(s.rng().random()) for s in specs]
+    assert not set(first) & {float(m.split()[0]) for m in msgs}
+
+
+@pytest.mark.parametrize("kind", ["jobs0", "jobs2", pytest.param("dask", marks=pytest.mark.dask)])
+def test_nothing_a_run_starts_outlives_it(faulty, cluster, kind):
+    """fault-forker's runs leave a child sleeping 30 s and an orphan in a session of its own
+    (setsid) that sleeps too; both must be gone once the run has ended (polled: an event).
+    catches: only the process group killed (0.2: the setsid orphan survived every executor),
+    nothing killed at all after an in-process run (--jobs 0), or no subreaper in the run's child."""
+    from test_executors import _dead, _wait_until
+
+    specs = _specs("fault-sphere", "fault-forker", seeds=2, budget=10)
+    recs = [rec for _, rec in _executor(kind, cluster).run(execute, iter(specs))]
+    assert [r["status"] for r in recs] == ["ok", "ok"], [r["message"] for r in recs]
+    pids = [int(p) for r in recs for p in r["message"].split()]
+    assert len(set(pids)) == 4
+    _wait_until(lambda: all(_dead(p) for p in pids), 60.0)

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import fnmatch
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -24,7 +22,7 @@ from pkmbench.run import BenchmarkConfig, plan
 from pkmbench.run.benchmark import execute_plan
 from pkmbench.run.executors import ProcessExecutor, SerialExecutor
 
-from conftest import installed_plugins
+from conftest import installed_plugins, invoke
 
 FAULTPLUGINS = Path(__file__).parent / "faultplugins"
 
@@ -99,14 +97,13 @@ def test_a_failing_warm_is_one_line_and_keeps_what_is_stored(faulty, tmp_path, e
     assert len(ResultsStore(tmp_path).records()) == 1
 
 
-def test_the_cli_prints_one_line_without_a_traceback_for_a_failing_variables(faulty, tmp_path):
-    """The README's command line: an exception in ``_variables`` is one line and exit status 2.
+def test_the_cli_prints_one_line_without_a_traceback_for_a_failing_variables(faulty, tmp_path, capsys):
+    """The command line (in-process): an exception in ``_variables`` is one line and exit status 2.
     catches: the 37-line traceback of 0.2 (the exception escaped from the parent's plan)."""
-    proc = subprocess.run([sys.executable, "-m", "pkmbench", "run", "--problem", "fault-hook",
-                           "--param", "hook=_variables", "--solvers", "fault-solver", "--seeds", "1",
-                           "--out", str(tmp_path / "o"), "--no-plots"],
-                          capture_output=True, text=True, timeout=300, env=os.environ.copy())
-    assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.splitlines() == [
+    code, _, err = invoke(capsys, "run", "--problem", "fault-hook", "--param", "hook=_variables",
+                          "--solvers", "fault-solver", "--seeds", "1", "--out", str(tmp_path / "o"),
+                          "--no-plots")
+    assert code == 2, err
+    assert err.splitlines() == [
         "pkmbench: error: problem 'fault-hook': _variables() raised ValueError: injected hook failure"]
     assert not (tmp_path / "o").exists()

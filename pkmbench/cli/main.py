@@ -374,7 +374,7 @@ _plugin_commands()
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``pkmbench`` script; user errors exit 2 with one line on stderr."""
-    from ..run.executors.isolation import check_interrupt, honour_signals
+    from ..run.executors.isolation import check_interrupt, clear_interrupt, honour_signals
 
     try:
         with honour_signals():  # SIGINT and SIGTERM: honoured in every phase, never lost in a fork
@@ -383,6 +383,7 @@ def main(argv: list[str] | None = None) -> None:
     except (click.exceptions.Abort, KeyboardInterrupt):  # click turns KeyboardInterrupt into Abort
         from ..run.benchmark import interrupted_line
 
+        clear_interrupt()
         click.echo(f"pkmbench: {interrupted_line()}", err=True)
         sys.exit(130)
     except click.ClickException as e:

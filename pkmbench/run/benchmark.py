@@ -10,7 +10,8 @@ from ..data.manifest import PlanIndex
 from ..data.schema import normalize as normalize_record
 from ..data.store import ResultsStore
 from .executors import warm_plugins
-from .executors.isolation import check_interrupt, clear_interrupt, honour_signals
+from .executors.isolation import check_interrupt, clear_interrupt, honour_signals, signal_session
+from .executors.dask import DaskExecutor
 from .executors.local import check_warm
 from .plan import Plan, plan_description
 from .reuse import reuse_plan
@@ -30,7 +31,7 @@ def interrupted_line() -> str:
     (N counted from the store), otherwise a line saying that no run had started.
     """
     out, planned = _last.get("out"), _last.get("planned")
-    if out is None:
+    if out is None or _last.get("session") != signal_session():  # not this command's benchmark
         return "interrupted before any run started; nothing was stored"
     stored = _last.get("stored")
     if stored is None:
@@ -65,8 +66,9 @@ def execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: bo
     `ContractError` line naming the plugin and the hook, before any run.
     """
     _last.clear()
-    _last.update(out=out, planned=plan.count, description=plan_description(plan))
     with honour_signals():
+        _last.update(out=out, planned=plan.count, description=plan_description(plan),
+                     session=signal_session())
         return _execute_plan(plan, out, executor, command=command, wait=wait, rerun=rerun,
                              reuse_stale=reuse_stale, echo=echo, progress=progress)
 
@@ -90,8 +92,11 @@ def _execute_plan(plan: Plan, out: Path, executor: Any, *, command: str, wait: b
             for var in plan.variants:  # versions are read once here, not in every child
                 for inst in plan.instances:
                     current_versions(inst.problem_name, var.solver)
-            # a plugin that does not ship with pkmbench: its warm() in an isolated child
-            check_warm(plan.plugins(), getattr(executor, "timeout", None), getattr(executor, "memory_mb", None))
+            # a plugin that does not ship with pkmbench: its warm() in an isolated child (a
+            # Dask worker warms in its run launcher, a disposable child of its own)
+            if not isinstance(executor, DaskExecutor):
+                check_warm(plan.plugins(), getattr(executor, "timeout", None),
+                           getattr(executor, "memory_mb", None))
             # kernels compiled and libraries imported once, where the runs will start
             # from (here before forking, built-in plugins only; on Dask, in each worker's launcher)
             warm = getattr(executor, "warm", None)

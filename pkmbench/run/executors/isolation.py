@@ -83,6 +83,7 @@ class _SignalState:
         self.installed = 0      # open `honour_signals` sections
         self.rfd: int | None = None
         self.wfd: int | None = None
+        self.session = 0        # counts the outermost `honour_signals` sections
 
 
 _sig = _SignalState()
@@ -135,6 +136,8 @@ def honour_signals() -> Iterator[None]:
         return
     rfd, wfd = os.pipe2(os.O_NONBLOCK | os.O_CLOEXEC) if hasattr(os, "pipe2") else os.pipe()
     _sig.rfd, _sig.wfd = rfd, wfd
+    _sig.session += 1
+    _sig.pending = None  # a new command: nothing of an earlier one's is pending
     old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
     _sig.installed = 1
     try:
@@ -159,6 +162,11 @@ def deferred_signals() -> Iterator[None]:
         yield
     finally:
         _sig.depth -= 1
+
+
+def signal_session() -> int:
+    """Which outermost `honour_signals` section this is (a command of the CLI): a number."""
+    return _sig.session
 
 
 def pending_interrupt() -> int | None:

@@ -88,18 +88,14 @@ def _warm_all(plugins: list[Plugin]) -> None:
 
 
 def check_warm(plugins: Iterable[Plugin], timeout: float | None = None, memory_mb: int | None = None) -> None:
-    """Warm each plugin that does not ship with pkmbench once, in one isolated child with a run's
+    """Warm each plugin (by name) that does not ship with pkmbench once, in one isolated child with a run's
     ``timeout`` (per hook) and ``memory_mb``; `ContractError` (one line, naming the plugin and the
     hook) if one crashes, exits, hangs or raises there."""
     from ..plan import builtin
     from .isolation import call_isolated
 
-    todo, seen = [], set()
-    for kind, name, params in plugins:
-        key = kind + name + json.dumps(params, sort_keys=True, default=str)
-        if key in seen:
-            continue
-        seen.add(key)
+    todo = []
+    for kind, name, params in by_name(plugins).values():  # each plugin once, as a Dask worker does
         try:
             if builtin(_plugin_class(kind, name)):
                 continue
