@@ -189,21 +189,31 @@ def _stuck_on_run_0(task, spec, timeout, memory_mb, plugins=()):
     return run_on_worker(task, spec, timeout, memory_mb, plugins)
 
 
+#: the runs' timeout in the stuck-worker test: generous, so that the healthy runs finish in it on a
+#: busy machine (issue 20, point 11: with 1 s they did not); the watchdog is set apart from it
+STUCK_TIMEOUT = 60.0
+#: seconds after its submission that a task not returned is given up (1.5 timeout + grace)
+STUCK_WATCHDOG = 4.0
+
+
 class _StuckDask(DaskExecutor):
     remote = staticmethod(_stuck_on_run_0)
-    watchdog_grace = 0.0
+    watchdog_grace = STUCK_WATCHDOG - 1.5 * STUCK_TIMEOUT
 
 
 @pytest.mark.dask
 def test_a_stuck_worker_is_restarted_and_the_cluster_goes_on(faulty, cluster):
+    """catches: a stuck worker thread waited for forever, or a cluster that takes no work after
+    its worker is restarted. (The healthy runs 5 and 6 get 60 s: no bet on a busy machine's speed;
+    they must end within the 4 s watchdog of their submission.)"""
     # runs last in this module: it restarts the module's worker
     specs = [_specs("fault-sphere", "fault-solver", {"on_run": k}, seeds=1)[0] for k in (0, 5, 6)]
-    stuck = _StuckDask(1, scheduler=cluster.scheduler_address, timeout=1.0)
+    stuck = _StuckDask(1, scheduler=cluster.scheduler_address, timeout=STUCK_TIMEOUT)
     stuck.warm([p for spec in specs for p in spec_plugins(spec)])  # as pkmbench run does
     recs = {s.options["on_run"]: r for s, r in stuck.run(execute, specs)}
     assert recs[0]["status"] == "failed" and recs[0]["stop_reason"] == "timeout"
-    assert recs[0]["message"] == "run exceeded the timeout of 1 s"
-    assert recs[5]["status"] == recs[6]["status"] == "ok"
+    assert recs[0]["message"] == "run exceeded the timeout of 60 s"
+    assert recs[5]["status"] == recs[6]["status"] == "ok", (recs[5]["message"], recs[6]["message"])
     # the restarted worker takes unrelated work again, with both threads
     more = _specs("fault-sphere", "fault-solver", seeds=2)
     assert [r["status"] for _, r in DaskExecutor(1, scheduler=cluster.scheduler_address).run(execute, more)] \

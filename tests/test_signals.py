@@ -130,7 +130,7 @@ def test_sigint_during_start_up_ends_the_hook_and_says_nothing_ran(faulty, tmp_p
                           "--out", str(tmp_path / "o"))
     th.join()
     assert code == 130, err
-    assert err.strip().splitlines()[-1] == "pkmbench: interrupted before any run started; nothing was stored"
+    assert err.strip().splitlines()[-1] == "interrupted before any run started; nothing was stored"
     assert "Traceback" not in err and pending_interrupt() is None
     with open(f"/proc/{os.getpid()}/task/{os.getpid()}/children") as f:
         assert f.read().split() == []

@@ -384,7 +384,7 @@ def main(argv: list[str] | None = None) -> None:
         from ..run.benchmark import interrupted_line
 
         clear_interrupt()
-        click.echo(f"pkmbench: {interrupted_line()}", err=True)
+        click.echo(interrupted_line(), err=True)
         sys.exit(130)
     except click.ClickException as e:
         e.show()

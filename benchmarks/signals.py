@@ -1,0 +1,142 @@
+"""Signal acceptance (issue 20, point 2): SIGTERMs and SIGINTs at random moments of a 400-run benchmark.
+
+Starts ``pkmbench run`` (400 runs of tests/faultplugins' fault-sleepy, ``--jobs 2``) again and
+again, each time sending one signal at a random moment (start-up, runs or report), and checks
+that every signal is honoured: exit status 130, the ``interrupted...`` line as the
+last line of stderr, no traceback, and no process of the benchmark left (every process started
+carries a tag in its environment; /proc is searched for it). Finally the same command runs to
+its end: every planned run must be stored exactly once.
+
+    nice -n 10 python benchmarks/signals.py [--sigterm 50] [--sigint 20] [--seed 0]
+
+Prints the counts; exits 1 if any signal was not honoured or any check failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PLUGINS = ROOT / "tests" / "faultplugins"
+
+
+def tagged(tag: str) -> list[int]:
+    out = []
+    for e in os.listdir("/proc"):
+        if not e.isdigit():
+            continue
+        try:
+            with open(f"/proc/{e}/environ", "rb") as f:
+                env = f.read()
+            with open(f"/proc/{e}/stat") as f:
+                state = f.read().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if tag.encode() in env and state not in ("Z", "X"):
+            out.append(int(e))
+    return out
+
+
+def lines(path: Path) -> int:
+    try:
+        return path.read_text().count("\n")
+    except FileNotFoundError:
+        return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sigterm", type=int, default=50)
+    ap.add_argument("--sigint", type=int, default=20)
+    ap.add_argument("--runs", type=int, default=400)
+    ap.add_argument("--delay", type=float, default=0.3, help="seconds each run sleeps")
+    ap.add_argument("--window", type=float, default=5.0, help="the signal comes within this many s")
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    rnd = random.Random(a.seed)
+    tmp = Path(tempfile.mkdtemp(prefix="pkmbench-signals-"))
+    out = tmp / "out"
+    tag = uuid.uuid4().hex
+    env = {**os.environ, "PKMBENCH_SIGNALS_TAG": tag,
+           "PYTHONPATH": os.pathsep.join([str(PLUGINS), os.environ.get("PYTHONPATH", "")])}
+    cmd = [sys.executable, "-m", "pkmbench", "run", "--problem", "fault-sphere", "--solvers", "fault-sleepy",
+           "--option", f"fault-sleepy.delay={a.delay}", "--seeds", str(a.runs), "--budget", "10",
+           "--jobs", "2", "--out", str(out), "--no-plots"]
+    sigs = [signal.SIGTERM] * a.sigterm + [signal.SIGINT] * a.sigint
+    rnd.shuffle(sigs)
+    counts = {"sent": 0, "honoured": 0, "ended before the signal": 0, "not honoured": 0, "left processes": 0,
+              "phase start-up": 0, "phase runs": 0, "phase report": 0}
+    problems: list[str] = []
+    t0 = time.monotonic()
+    for i, sig in enumerate(sigs):
+        before = lines(out / "runs.jsonl")
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        time.sleep(rnd.uniform(0.0, a.window))
+        if proc.poll() is not None:
+            counts["ended before the signal"] += 1
+            proc.communicate()
+            continue
+        during = lines(out / "runs.jsonl")
+        proc.send_signal(sig)
+        counts["sent"] += 1
+        try:
+            so, se = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            so, se = proc.communicate()
+        last = se.strip().splitlines()[-1] if se.strip() else ""
+        ok = proc.returncode == 130 and last.startswith("interrupted") and "Traceback" not in se
+        phase = "report" if during >= a.runs else "runs" if during > before or "interrupted:" in last else "start-up"
+        counts[f"phase {phase}"] += 1
+        if ok:
+            counts["honoured"] += 1
+        else:
+            counts["not honoured"] += 1
+            problems.append(f"signal {i} ({signal.Signals(sig).name}, {phase}): exit {proc.returncode}, "
+                            f"last line {last!r}")
+        left = []
+        for _ in range(100):  # the kernel may take a moment to reap what was killed
+            left = tagged(tag)
+            if not left:
+                break
+            time.sleep(0.05)
+        if left:
+            counts["left processes"] += 1
+            problems.append(f"signal {i}: processes left: {left}")
+            for pid in left:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except OSError:
+                    pass
+    final = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    ids = [json.loads(line)["run_id"] for line in (out / "runs.jsonl").read_text().splitlines() if line.strip()]
+    counts["final exit status"] = final.returncode
+    counts["records"] = len(ids)
+    counts["distinct run ids"] = len(set(ids))
+    counts["seconds"] = round(time.monotonic() - t0, 1)
+    if final.returncode != 0 or len(ids) != a.runs or len(set(ids)) != a.runs:
+        problems.append(f"final: exit {final.returncode}, {len(ids)} records, {len(set(ids))} distinct "
+                        f"(expected {a.runs})")
+    if tagged(tag):
+        problems.append("processes left after the final run")
+    for k, v in counts.items():
+        print(f"{k:>24}: {v}")
+    for p in problems:
+        print("PROBLEM:", p)
+    shutil.rmtree(tmp, ignore_errors=True)
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
