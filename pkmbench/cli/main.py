@@ -247,7 +247,9 @@ def run(**kw: Any) -> None:
 
     Exit status: 0 when every planned run is ok, 1 when some failed (the report is
     written all the same), 2 for bad input, 3 when the results could not be written
-    (the message says what is stored), 130 when interrupted.
+    (the message says what is stored), 130 when interrupted by SIGINT (Ctrl-C) or SIGTERM, in
+    any phase (start-up, runs, report): the last line says how many runs are stored, the
+    runs' processes are gone, and the same command again resumes.
     """
     _run(**kw)
 

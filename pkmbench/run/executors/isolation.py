@@ -122,7 +122,8 @@ def honour_signals() -> Iterator[None]:
     raise at their next safe point (`check_interrupt`). Elsewhere the handler raises
     `KeyboardInterrupt` (SIGINT) or `Terminated` (SIGTERM) at once. The flag stays set until
     `clear_interrupt`, so a raise that some library swallowed is raised again at the next
-    check.
+    check. A signal ignored when the block starts (SIGINT in a shell's background job) stays
+    ignored.
     """
     if not _main_thread():
         yield
@@ -138,7 +139,9 @@ def honour_signals() -> Iterator[None]:
     _sig.rfd, _sig.wfd = rfd, wfd
     _sig.session += 1
     _sig.pending = None  # a new command: nothing of an earlier one's is pending
-    old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    # a signal this process was started ignoring (SIGINT in a shell's background job) stays ignored
+    old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)
+           if signal.getsignal(s) is not signal.SIG_IGN}
     _sig.installed = 1
     try:
         yield
