@@ -49,9 +49,10 @@ from ...data.schema import error_text as _describe_exception, traceback_summary 
 from ..plan import RunSpec
 from ..runner import failed_record
 
-__all__ = ["Terminated", "call_isolated", "hook_stage", "check_interrupt", "clear_interrupt", "deferred_signals",
-           "die_with_parent", "end_descendants", "honour_signals", "limited_task", "pending_interrupt",
-           "run_children", "run_isolated", "sigterm_raises", "timeout_message", "usable_cores"]
+__all__ = ["Terminated", "become_subreaper", "call_isolated", "check_interrupt", "children_of",
+           "clear_interrupt", "deferred_signals", "die_with_parent", "end_descendants", "honour_signals",
+           "hook_stage", "kill_tree", "limited_task", "pending_interrupt", "run_children", "run_isolated",
+           "sigterm_raises", "signal_session", "timeout_message", "usable_cores"]
 
 Task = Callable[[RunSpec], dict[str, Any]]
 
@@ -272,9 +273,15 @@ def _prctl(option: int, arg: int) -> bool:
         return False
 
 
-def become_subreaper() -> bool:
-    """Make this process a child subreaper: orphaned descendants are reparented to it (Linux >= 3.4)."""
-    return _prctl(_PR_SET_CHILD_SUBREAPER, 1)
+def become_subreaper(on: bool = True) -> bool:
+    """Make this process a child subreaper (``on``) or an ordinary one again: orphaned descendants
+    are reparented to a subreaper (Linux >= 3.4). False where it is not available."""
+    return _prctl(_PR_SET_CHILD_SUBREAPER, 1 if on else 0)
+
+
+def children_of(pid: int) -> set[int]:
+    """The children of process ``pid`` (zombies included), from /proc."""
+    return _children(pid)
 
 
 def _children(pid: int) -> set[int]:

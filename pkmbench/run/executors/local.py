@@ -8,12 +8,14 @@ from, so that no run's recorded time includes them.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterable, Iterator
 from typing import Any
 
 from ...plugin.registry import get_problem, get_solver
 from ..plan import RunSpec
-from .isolation import Task, end_descendants, honour_signals, local_context, run_children
+from .isolation import (Task, become_subreaper, check_interrupt, children_of, end_descendants, honour_signals,
+                        local_context, run_children)
 
 __all__ = ["Plugin", "ProcessExecutor", "SerialExecutor", "by_name", "check_warm", "spec_plugins",
            "warm_plugin", "warm_plugins"]
@@ -158,16 +160,11 @@ class SerialExecutor(_WarmsHere):
             yield from self._run(task, specs)
 
     def _run(self, task: Task, specs: Iterable[RunSpec]) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
-        from .isolation import _children, _prctl, _PR_SET_CHILD_SUBREAPER, become_subreaper
-        import os
-
-        from .isolation import check_interrupt
-
         subreaper = become_subreaper()
         try:
             for spec in specs:
                 check_interrupt()  # a signal a plugin swallowed is honoured between runs
-                before = _children(os.getpid())
+                before = children_of(os.getpid())
                 try:
                     rec = task(spec)
                 finally:
@@ -175,7 +172,7 @@ class SerialExecutor(_WarmsHere):
                 yield spec, rec
         finally:
             if subreaper:
-                _prctl(_PR_SET_CHILD_SUBREAPER, 0)
+                become_subreaper(False)
 
 
 class ProcessExecutor(_WarmsHere):
