@@ -250,7 +250,8 @@ def test_a_plugin_drawing_from_the_global_rngs_gets_independent_runs_alike_every
 @pytest.mark.parametrize("kind", ["jobs0", "jobs2", pytest.param("dask", marks=pytest.mark.dask)])
 def test_nothing_a_run_starts_outlives_it(faulty, cluster, kind):
     """fault-forker's runs leave a child sleeping 30 s and an orphan in a session of its own
-    (setsid) that sleeps too; both must be gone once the run has ended (polled: an event).
+    (setsid) that sleeps too; both must be gone once the run has ended (polled, up to 15 s: an
+    event; alive, they would sleep 30 s).
     catches: only the process group killed (0.2: the setsid orphan survived every executor),
     nothing killed at all after an in-process run (--jobs 0), or no subreaper in the run's child."""
     from test_executors import _dead, _wait_until
@@ -260,4 +261,4 @@ def test_nothing_a_run_starts_outlives_it(faulty, cluster, kind):
     assert [r["status"] for r in recs] == ["ok", "ok"], [r["message"] for r in recs]
     pids = [int(p) for r in recs for p in r["message"].split()]
     assert len(set(pids)) == 4
-    _wait_until(lambda: all(_dead(p) for p in pids), 60.0)
+    _wait_until(lambda: all(_dead(p) for p in pids), 15.0)  # they would sleep 30 s

@@ -34,17 +34,17 @@ def builtin(cls: Any) -> bool:
 def plugin_call(fn: Any, *args: Any, trusted: bool, what: str, hook: str, timeout: float | None = None,
                 memory_mb: int | None = None) -> Any:
     """``fn(*args)`` here when ``trusted`` (built-in plugins only), else in an isolated child with a
-    run's limits (`pkmbench.run.executors.isolation.call_isolated`): a plugin's construction,
+    run's limits (`pkmbench.run.executors.hooks.call_isolated`): a plugin's construction,
     ``best_known`` or ``warm`` never crashes, hangs or exhausts the parent."""
     if trusted:
         return fn(*args)
-    from .executors.isolation import call_isolated
+    from .executors.hooks import call_isolated
 
     return call_isolated(fn, *args, what=what, hook=hook, timeout=timeout, memory_mb=memory_mb)
 
 
 def _stage(what: str, hook: str) -> None:
-    from .executors.isolation import hook_stage
+    from .executors.hooks import hook_stage
 
     hook_stage(what, hook)
 

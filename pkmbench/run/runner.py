@@ -102,7 +102,9 @@ def seed_global_rngs(spec: RunSpec) -> None:
     own, independent of the Generator the solver gets (whose stream is unchanged), so that a
     plugin drawing from ``np.random`` or ``random`` gets independent runs, reproducible and the
     same under every executor (the conformance checks still warn about it:
-    `pkmbench.plugin.globalrng`).
+    `pkmbench.plugin.globalrng`). Every executor calls it before the run's task: a run's child
+    (`pkmbench.run.executors.isolation`) and the in-process executor (which restores the states
+    after the run); `execute` itself leaves the global states alone.
     """
     import random
 
@@ -113,16 +115,6 @@ def seed_global_rngs(spec: RunSpec) -> None:
 
 
 def execute(spec: RunSpec, problem: Any = None, solver: Any = None) -> dict[str, Any]:
-    """Run one spec to its record (see `_execute`), the global random states seeded for the run
-    (`seed_global_rngs`) and restored afterwards, so that an in-process run leaves them as found."""
-    from ..plugin.globalrng import preserved_global_rng
-
-    with preserved_global_rng():
-        seed_global_rngs(spec)
-        return _execute(spec, problem, solver)
-
-
-def _execute(spec: RunSpec, problem: Any = None, solver: Any = None) -> dict[str, Any]:
     """Run one spec to its record. Never raises for anything a plugin does (Exceptions).
 
     ``problem`` and ``solver`` may be given as instances (unregistered ones too);

@@ -12,8 +12,10 @@ import os
 from collections.abc import Iterable, Iterator
 from typing import Any
 
+from ...plugin.globalrng import preserved_global_rng
 from ...plugin.registry import get_problem, get_solver
 from ..plan import RunSpec
+from ..runner import seed_global_rngs
 from .isolation import (Task, become_subreaper, check_interrupt, children_of, end_descendants, honour_signals,
                         local_context, run_children)
 
@@ -77,7 +79,7 @@ def warm_plugins(plugins: Iterable[Plugin | list[Any]], done: set[str] | None = 
 
 def _warm_all(plugins: list[Plugin]) -> None:
     """In an isolated child: each plugin's construction and ``warm()``, each named before it runs."""
-    from .isolation import hook_stage
+    from .hooks import hook_stage
 
     for kind, name, params in plugins:
         what = f"{kind} {name!r}"
@@ -94,7 +96,7 @@ def check_warm(plugins: Iterable[Plugin], timeout: float | None = None, memory_m
     ``timeout`` (per hook) and ``memory_mb``; `ContractError` (one line, naming the plugin and the
     hook) if one crashes, exits, hangs or raises there."""
     from ..plan import builtin
-    from .isolation import call_isolated
+    from .hooks import call_isolated
 
     todo = []
     for kind, name, params in by_name(plugins).values():  # each plugin once, as a Dask worker does
@@ -147,7 +149,9 @@ class SerialExecutor(_WarmsHere):
 
     Not isolated: a plugin that crashes, exits or hangs takes the benchmark with it,
     and no timeout or memory limit applies. For debugging (breakpoints, profilers).
-    Still, nothing a run starts outlives it: this process is a child subreaper while the
+    Each run has the global random states (``np.random``, ``random``) seeded as in a run's
+    child (`pkmbench.run.runner.seed_global_rngs`) and restored after it. Still, nothing a
+    run starts outlives it: this process is a child subreaper while the
     runs go on, and after each run every process it started (children, their orphans,
     a grandchild in a session of its own) is killed and reaped; children this process
     had before the run are left alone.
@@ -166,7 +170,9 @@ class SerialExecutor(_WarmsHere):
                 check_interrupt()  # a signal a plugin swallowed is honoured between runs
                 before = children_of(os.getpid())
                 try:
-                    rec = task(spec)
+                    with preserved_global_rng():  # seeded for the run as in a run's child, then restored
+                        seed_global_rngs(spec)
+                        rec = task(spec)
                 finally:
                     end_descendants(keep=before)
                 yield spec, rec
