@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from pkmbench.run.executors import ProcessExecutor, Terminated
-from pkmbench.run.executors.isolation import (check_interrupt, clear_interrupt, deferred_signals,
+from pkmbench.run.executors.isolation import (check_interrupt, children_of, clear_interrupt, deferred_signals,
                                               honour_signals, pending_interrupt)
 from pkmbench.run import execute
 
@@ -30,6 +30,11 @@ FAULTPLUGINS = Path(__file__).parent / "faultplugins"
 def faulty():
     with installed_plugins(FAULTPLUGINS, ("faultplug",)):
         yield
+
+
+def _children():
+    """This process's children (what earlier tests left, a Dask cluster closing, is compared)."""
+    return children_of(os.getpid())
 
 
 def test_a_signal_inside_a_deferred_section_waits_for_the_check():
@@ -62,6 +67,7 @@ def test_a_sigterm_while_the_next_run_is_forked_is_honoured(faulty):
     goes on to its end), or children left running after the interruption."""
     from test_faults import _specs
 
+    before = _children()
     for _ in range(3):
         specs = _specs("fault-sphere", "fault-sleepy", {"delay": 30.0}, seeds=4)
         got = []
@@ -70,8 +76,7 @@ def test_a_sigterm_while_the_next_run_is_forked_is_honoured(faulty):
                 got.append(rec)
         assert got == []  # the runs sleep 30 s: none ended, and none is left
         clear_interrupt()
-        with open(f"/proc/{os.getpid()}/task/{os.getpid()}/children") as f:
-            assert f.read().split() == []
+        assert _children() <= before
 
 
 def test_sigterm_during_the_runs_is_honoured_and_leaves_nothing_running(faulty, tmp_path):
@@ -83,6 +88,7 @@ def test_sigterm_during_the_runs_is_honoured_and_leaves_nothing_running(faulty, 
     from pkmbench.run import BenchmarkConfig, plan
     from pkmbench.run.benchmark import execute_plan, interrupted_line
 
+    before = _children()
     p = plan(BenchmarkConfig([Instance("s", "fault-sphere")], ["fault-sleepy"],
                              options={"fault-sleepy": {"delay": 0.3}}, seeds=8, budget=10))
 
@@ -106,8 +112,7 @@ def test_sigterm_during_the_runs_is_honoured_and_leaves_nothing_running(faulty, 
     assert 2 <= len(ids) < 8 and len(set(ids)) == len(ids) == res["stored"]
     assert interrupted_line() == (f"interrupted: {len(ids)} of 8 runs are stored in {tmp_path}; "
                                   "run the same command again to resume")
-    with open(f"/proc/{os.getpid()}/task/{os.getpid()}/children") as f:
-        assert f.read().split() == []
+    assert _children() <= before
 
 
 def test_sigint_during_start_up_ends_the_hook_and_says_nothing_ran(faulty, tmp_path, capsys, monkeypatch):
@@ -123,6 +128,7 @@ def test_sigint_during_start_up_ends_the_hook_and_says_nothing_ran(faulty, tmp_p
             time.sleep(0.01)
         os.kill(os.getpid(), signal.SIGINT)
 
+    before = _children()
     th = threading.Thread(target=interrupt, daemon=True)
     th.start()
     code, _, err = invoke(capsys, "run", "--problem", "fault-hook", "--param", "hook=__init__",
@@ -132,5 +138,4 @@ def test_sigint_during_start_up_ends_the_hook_and_says_nothing_ran(faulty, tmp_p
     assert code == 130, err
     assert err.strip().splitlines()[-1] == "interrupted before any run started; nothing was stored"
     assert "Traceback" not in err and pending_interrupt() is None
-    with open(f"/proc/{os.getpid()}/task/{os.getpid()}/children") as f:
-        assert f.read().split() == []
+    assert _children() <= before
