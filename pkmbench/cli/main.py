@@ -315,7 +315,9 @@ def run(**kw: Any) -> None:
     written all the same), 2 for bad input (before anything is written), 3 when the runs
     or the report could not be written (one line saying what is stored), 4 when a Dask cluster
     has had no worker for ``no_worker_wait`` seconds (stored runs are kept; the same command
-    resumes), 130 when interrupted.
+    resumes), 130 when interrupted by SIGINT (Ctrl-C) or SIGTERM, in any phase (start-up, runs,
+    report): the last line says how many runs are stored, the runs' processes are gone, and the
+    same command again resumes.
     """
     _run(**kw)
 
@@ -448,10 +450,17 @@ _plugin_commands()
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``pkmbench`` script; user errors exit 2 with one line on stderr."""
+    from ..run.executors.isolation import check_interrupt, clear_interrupt, honour_signals
+
     try:
-        cli.main(args=argv, prog_name="pkmbench", standalone_mode=False)
-    except click.exceptions.Abort:
-        click.echo("aborted", err=True)
+        with honour_signals():  # SIGINT and SIGTERM: honoured in every phase, never lost in a fork
+            cli.main(args=argv, prog_name="pkmbench", standalone_mode=False)
+            check_interrupt()  # one that arrived while something could not be interrupted
+    except (click.exceptions.Abort, KeyboardInterrupt):  # click turns KeyboardInterrupt into Abort
+        from ..run.benchmark import interrupted_line
+
+        clear_interrupt()
+        click.echo(interrupted_line(), err=True)
         sys.exit(130)
     except click.ClickException as e:
         e.show()
@@ -459,8 +468,6 @@ def main(argv: list[str] | None = None) -> None:
     except PkmbenchError as e:
         click.echo(f"pkmbench: error: {e}", err=True)
         sys.exit(e.exit_status)
-    except KeyboardInterrupt:
-        sys.exit(130)
 
 
 def script() -> None:

@@ -13,6 +13,19 @@ that a process the plugin started (and did not move to another session) never
 outlives its run. The parent waits for a child's exit on a pidfd (Linux), not on a
 pipe the child's own children may hold open.
 
+A run's child is also a child subreaper (``PR_SET_CHILD_SUBREAPER``, Linux): a process
+the run started that moved to a session of its own (``setsid``) and lost its parent is
+adopted by the run's child, and when the run returns every descendant is killed and
+reaped before the record is sent. When a run is killed (timeout, the parent leaving),
+its descendants are stopped and killed from the parent's view of ``/proc``.
+
+Before any plugin code, a run's child seeds the global random states (``np.random``,
+``random``) from the run's seed (`pkmbench.run.runner.seed_global_rngs`).
+
+Plugin hooks outside runs (`call_isolated`) and the signal handling (`honour_signals`:
+a flag while children are started or watched) live in `pkmbench.run.executors.hooks`;
+they are re-exported here.
+
 Only public interfaces of ``multiprocessing`` and ``os`` are used.
 """
 
@@ -31,28 +44,26 @@ from multiprocessing.connection import wait
 from typing import Any
 
 from ...data.schema import error_text as _describe_exception, traceback_summary as _tb_summary
+from . import hooks as _hooks
+from .hooks import (HOOKS, Terminated, _drain_wakeups, _enter_child, _pidfd, _wakeup_waitables,
+                    become_subreaper, call_isolated, check_interrupt, children_of, clear_interrupt,
+                    deferred_signals, die_with_parent, end_descendants, honour_signals, hook_stage,
+                    kill_tree, pending_interrupt, signal_session)
 from ..plan import RunSpec
-from ..runner import failed_record
+from ..runner import failed_record, seed_global_rngs
 
-__all__ = ["Terminated", "die_with_parent", "limited_task", "run_children", "run_isolated",
-           "sigterm_raises", "timeout_message", "usable_cores"]
+__all__ = ["Terminated", "become_subreaper", "call_isolated", "check_interrupt", "children_of",
+           "clear_interrupt", "deferred_signals", "die_with_parent", "end_descendants", "honour_signals",
+           "hook_stage", "kill_tree", "limited_task", "pending_interrupt", "run_children", "run_isolated",
+           "sigterm_raises", "signal_session", "timeout_message", "usable_cores"]
 
 Task = Callable[[RunSpec], dict[str, Any]]
 
-_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 _SIGNAL_HINTS = {
     "SIGSEGV": "segmentation fault", "SIGBUS": "bus error", "SIGFPE": "floating-point exception",
     "SIGILL": "illegal instruction", "SIGABRT": "aborted",
     "SIGKILL": "killed, e.g. by the out-of-memory killer or by itself",
 }
-
-
-class Terminated(KeyboardInterrupt):
-    """Raised in the parent when it receives SIGTERM, so that cleanup runs as for Ctrl-C."""
-
-    def __init__(self, signum: int = signal.SIGTERM) -> None:
-        super().__init__(f"received {signal.Signals(signum).name}")
-        self.signum = signum
 
 
 def usable_cores() -> int:
@@ -96,22 +107,6 @@ def describe_exit(exitcode: int | None) -> str:
 
 # -- the child process ---------------------------------------------------------
 
-def die_with_parent(parent_pid: int | None) -> None:
-    """Have the kernel kill this (child) process when its parent dies (Linux); exit if it already has.
-
-    The signal is tied to the parent *thread* that started this process (prctl(2)).
-    """
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass
-    if parent_pid is not None and os.getppid() != parent_pid:  # the parent died before prctl
-        os._exit(1)
-
-
 def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
                 parent_pid: int | None) -> None:
     # parent_pid is given for forked children only; they inherit the parent's BLAS/OpenMP
@@ -120,18 +115,9 @@ def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
         os.setpgid(0, 0)  # own group: whatever the run started is killed with it
     except OSError:
         pass
-    die_with_parent(parent_pid)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, inherited by fork
-    if memory_mb is not None:
-        import resource
-
-        limit = int(memory_mb) * 2**20
-        _, hard = resource.getrlimit(resource.RLIMIT_AS)
-        if hard != resource.RLIM_INFINITY:
-            limit = min(limit, hard)
-        resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+    _enter_child(parent_pid, memory_mb)
     try:
+        seed_global_rngs(spec)  # before any plugin code: the global random states of the run
         rec = task(spec) if parent_pid is not None else limited_task(task, spec)
     except BaseException as e:  # noqa: BLE001 - anything that escapes the runner becomes a record
         rec = _failed(spec, _describe_exception(e), _tb_summary(e))
@@ -139,6 +125,7 @@ def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
         rec = _failed(spec, f"the run's task returned {type(rec).__name__}, not a record")
     if memory_mb is not None and rec.get("status") != "ok" and "MemoryError" in str(rec.get("message")):
         rec["message"] = f"{rec['message']} (memory limit {memory_mb} MB)"
+    end_descendants()  # the run is over: what it started (in any session) goes with it
     try:
         conn.send(rec)
     except Exception as e:  # an unpicklable record
@@ -152,33 +139,6 @@ def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
     os._exit(0)  # skip atexit handlers and joins of anything the plugin left behind
 
 
-# multiprocessing reads the exit status of a forkserver child from a pipe, once: a second
-# reader of the same child gets EOF and sets its exit code to 255. Process.start() polls
-# every child of the process, so on a threaded parent one run's start could read the
-# status of another thread's run just as that thread did. Every start of a run's process
-# and every read of its status hold this lock; waiting for a process to end does not.
-_status_lock = threading.Lock()
-
-
-def _new_status_lock() -> None:
-    global _status_lock
-    _status_lock = threading.Lock()  # a forked child does not inherit the parent's holder
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_new_status_lock)
-
-
-def _pidfd(pid: int | None) -> int | None:
-    """A file descriptor readable once process ``pid`` has ended (Linux >= 5.3), else None."""
-    if pid is None or not hasattr(os, "pidfd_open"):
-        return None
-    try:
-        return os.pidfd_open(pid)
-    except OSError:
-        return None
-
-
 class _Child:
     """One run in its own process, as seen from the parent."""
 
@@ -190,7 +150,7 @@ class _Child:
         self.conn = recv
         self.proc = ctx.Process(target=_child_main, daemon=False,
                                 args=(send, task, spec, memory_mb, os.getpid() if self.forked else None))
-        with _status_lock:  # start() polls the other children of this process (see _status_lock)
+        with _hooks._status_lock:  # start() polls the other children of this process (see _status_lock)
             self.proc.start()
         send.close()
         if self.forked:
@@ -221,7 +181,7 @@ class _Child:
 
     def _exitcode(self) -> int | None:
         """The process's exit code, None while it runs (never blocks; reads under the lock; reaps)."""
-        with _status_lock:
+        with _hooks._status_lock:
             code = self.proc.exitcode
             if code is not None:
                 self.proc.join(0)  # reaped: no longer one of multiprocessing's children
@@ -262,8 +222,10 @@ class _Child:
         return rec
 
     def kill(self) -> None:
-        """Kill the run's process group (and the process, should it have no group yet) and reap it."""
+        """Kill the run's process tree and group (and the process, should it have no group yet)
+        and reap it."""
         if not self.reaped:  # (after reaping, its pid and group id may belong to another process)
+            kill_tree(self.proc.pid)  # also what moved to a session of its own
             self._killpg()
             try:
                 self.proc.kill()
@@ -324,14 +286,20 @@ def run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, time
             child, rec = received.pop(0)
             yield child.spec, (rec if child.conn.closed else child.finish(rec))
 
+    deferred = deferred_signals()  # a signal during a fork or a wait only sets the flag
+    deferred.__enter__()
     try:
         while True:
+            check_interrupt()  # a safe point: nothing half-started
             start_more()
             if not running:
                 return
             deadlines = [c.deadline for c in running if c.deadline is not None]
             left = None if not deadlines else max(0.0, min(deadlines) - time.monotonic())
-            ready = set(wait([w for c in running for w in c.waitables], timeout=left))
+            wake = _wakeup_waitables()
+            ready = set(wait([w for c in running for w in c.waitables] + wake, timeout=left))
+            if ready.intersection(wake):
+                _drain_wakeups()
             now = time.monotonic()
             for child in list(running):
                 if ready.intersection(child.waitables):
@@ -353,6 +321,7 @@ def run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, time
     finally:
         for child in running + [c for c, _ in received]:
             child.close()
+        deferred.__exit__(None, None, None)
         if limits is not None:
             limits.restore_original_limits()
         if forked:
@@ -410,3 +379,5 @@ def sigterm_raises() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+
+
