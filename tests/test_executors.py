@@ -354,8 +354,14 @@ def test_progress_on_a_terminal_rewrites_one_line():
 
 
 @pytest.mark.slow
-def test_solver_warm_hook_runs_in_the_parent_before_forking_never_in_a_run(toy, tmp_path, capsys,
-                                                                             monkeypatch):
+def test_a_third_party_solver_warm_hook_runs_isolated_never_in_the_parent(toy, tmp_path, capsys,
+                                                                          monkeypatch):
+    """A plugin's ``warm()`` is plugin code: it runs once per plugin name in an isolated child
+    (with a run's limits), never in the benchmark's own process; the runs are forked from the
+    parent, so they start cold.
+
+    catches: warming a third-party plugin in the parent (the 0.2 behaviour, outside isolation),
+    warming it once per variant or per run, or skipping the isolated check altogether."""
     log = tmp_path / "warm.log"
     monkeypatch.setenv("TOY_WARM_LOG", str(log))
     code, _, err = invoke(capsys, "run", "--problem", "toy-sphere", "--solvers", "toy-random", "--seeds", "4",
@@ -363,9 +369,9 @@ def test_solver_warm_hook_runs_in_the_parent_before_forking_never_in_a_run(toy, 
                           "--out", str(tmp_path / "res"))
     assert code == 0, err
     pids = log.read_text().split()
-    assert pids == [str(os.getpid())] * 2  # each variant once, here
+    assert len(pids) == 1 and pids[0] != str(os.getpid())  # once, in a child
     msgs = [r["message"] for r in ResultsStore(tmp_path / "res").records()]
-    assert msgs == [f"done; warmed in {os.getpid()}"] * 8  # every run forked warm
+    assert msgs == ["done; warmed in None"] * 8  # no run inherited a warm-up
 
 
 @pytest.mark.dask
