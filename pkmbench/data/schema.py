@@ -62,6 +62,17 @@ def canonical(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
+#: what a run is a run of: the fields its run id hashes, in this order
+RUN_IDENTITY = ("problem", "params", "solver", "options", "run_index", "master_seed", "budget")
+
+
+def run_id(identity: Mapping[str, Any]) -> str:
+    """The run id of a run with these identity fields (`RUN_IDENTITY`): 16 hex digits of the
+    SHA-1 of their canonical JSON. The planner names runs with it and the store checks it."""
+    d = {k: identity.get(k) for k in RUN_IDENTITY}
+    return hashlib.sha1(canonical(d).encode()).hexdigest()[:16]
+
+
 def json_safe(obj: Any, strict: bool = False) -> Any:
     """Numbers as Python floats and ints, non-finite floats as None, containers recursively.
 

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError, StoreError
-from .schema import MAX_MESSAGE, canonical, json_safe, short_text
+from .schema import MAX_MESSAGE, RUN_IDENTITY, canonical, json_safe, run_id, short_text
 
 __all__ = ["ResultsStore", "StoreError", "machine_info", "record_problem"]
 
@@ -173,8 +173,7 @@ def record_problem(rec: Any) -> str | None:
 
 def _identity(rec: dict[str, Any]) -> str:
     """What a record says it is a run of (its run id aside), as canonical JSON."""
-    keys = ("problem", "params", "solver", "options", "master_seed", "budget")
-    d = {k: rec.get(k) for k in keys}
+    d = {k: rec.get(k) for k in RUN_IDENTITY}
     d["run_index"] = rec.get("run_index", rec.get("seed"))
     try:
         return canonical(json_safe(d))
@@ -184,13 +183,9 @@ def _identity(rec: dict[str, Any]) -> str:
 
 def identity_matches(rec: dict[str, Any]) -> bool:
     """Whether ``rec``'s run id is the hash of its identity, as `RunSpec.run_id` computes it."""
-    import hashlib
-
-    d = {"problem": rec.get("problem"), "params": rec.get("params"), "solver": rec.get("solver"),
-         "options": rec.get("options"), "run_index": rec.get("run_index", rec.get("seed")),
-         "master_seed": rec.get("master_seed"), "budget": rec.get("budget")}
+    d = dict(rec, run_index=rec.get("run_index", rec.get("seed")))
     try:
-        return hashlib.sha1(canonical(d).encode()).hexdigest()[:16] == rec.get("run_id")
+        return run_id(d) == rec.get("run_id")
     except (TypeError, ValueError):
         return False
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import math
@@ -12,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..data.schema import canonical as _canonical, instance_name
+from ..data.schema import RUN_IDENTITY, canonical as _canonical, instance_name, run_id as _run_id
 from ..errors import ConfigError, ContractError
 from ..plugin.problem import BestKnown
 from ..plugin.registry import get_problem, problems as _problems, solvers as _solvers
@@ -76,10 +75,7 @@ class RunSpec:
 
     @property
     def run_id(self) -> str:
-        d = {"problem": self.problem, "params": self.params, "solver": self.solver,
-             "options": self.options, "run_index": self.run_index,
-             "master_seed": self.master_seed, "budget": self.budget}
-        return hashlib.sha1(_canonical(d).encode()).hexdigest()[:16]
+        return _run_id({k: getattr(self, k) for k in RUN_IDENTITY})
 
     def rng(self) -> np.random.Generator:
         return np.random.default_rng(np.random.SeedSequence(self.master_seed,
