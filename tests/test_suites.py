@@ -20,7 +20,8 @@ def _recs(out):
 def test_a_plugin_suite_is_listed_and_runs(toy, tmp_path, capsys):
     """catches: a suite missing from `list suites`, the budget precedence wrong (instance, then
     problem, then solver), an instance's best-known value not recorded or not used, per-instance
-    summaries that group by problem (merging sphere-1 with sphere-3) or hold another's runs."""
+    summaries that group by problem (merging sphere-1 with sphere-3) or hold another's runs, and a
+    manifest without each instance's family, dimension and the suite's precision."""
     code, text, _ = invoke(capsys, "list", "suites")
     assert code == 0
     assert "toy-suite: toy-sphere at two scales and toy-constrained" in text
@@ -31,6 +32,14 @@ def test_a_plugin_suite_is_listed_and_runs(toy, tmp_path, capsys):
     assert code == 0, err
     recs = _recs(out)
     assert sorted({r["instance"] for r in recs}) == ["disc", "sphere-1", "sphere-3"]
+    # what the analysis needs to weight families and judge ties without the plugins: in the manifest
+    from pkmbench.data.manifest import instance_facts
+
+    facts = instance_facts(json.loads((out / "manifest.json").read_text()))
+    dims = {n: pkmbench.get_problem(p, **kw).dim for n, p, kw in
+            (("sphere-1", "toy-sphere", {"scale": 1.0}), ("disc", "toy-constrained", {"rhs": 1.0}))}
+    assert facts["sphere-1"] == {"family": "toy-sphere", "dimension": dims["sphere-1"], "precision": 1e-4}
+    assert facts["disc"] == {"family": "round", "dimension": dims["disc"], "precision": 1e-4}
     budgets = {r["instance"]: r["budget"] for r in recs}
     # the instance's own budget, else the problem's (none for the toys), else the solver's (200)
     assert budgets == {"sphere-1": 200, "sphere-3": 90, "disc": 200}

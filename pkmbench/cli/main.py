@@ -189,7 +189,8 @@ def _budget(text: str | None) -> int | str | None:
 
 
 def _instances(problem: str | None, suite: str | None, param: tuple[str, ...],
-               grid: list[tuple[str, list[str]]]) -> list[Any]:
+               grid: list[tuple[str, list[str]]], timeout: float | None = None,
+               memory_mb: int | None = None) -> list[Any]:
     from ..run.plan import problem_instances
 
     if (problem is None) == (suite is None):
@@ -202,7 +203,7 @@ def _instances(problem: str | None, suite: str | None, param: tuple[str, ...],
     if not names or len(set(names)) != len(names):
         raise ConfigError(f"--problem {problem!r} is not accepted; expected NAME or NAME,NAME,... "
                           "(each once)")
-    return problem_instances(names, _params(param), grid)
+    return problem_instances(names, _params(param), grid, timeout=timeout, memory_mb=memory_mb)
 
 
 def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, seed: int,
@@ -217,15 +218,17 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
 
     if rerun and reuse_stale:
         raise ConfigError("--rerun and --reuse-stale contradict each other; give one")
-    instances = _instances(problem, suite, param, _grid(grid, sweep))
-    config = BenchmarkConfig(instances=instances, solvers=_solver_list(solvers_text, instances),
-                             options=_option_grid(option), seeds=seeds, master_seed=seed,
-                             budget=_budget(budget), name=f"suite {suite}" if suite else problem)
-    p = plan(config)  # validates everything before the results directory is touched
     if timeout is not None and not (timeout > 0):
         raise ConfigError(f"--timeout {timeout!r} is not accepted; expected a number of seconds > 0")
     if max_memory is not None and max_memory < 16:
         raise ConfigError(f"--max-memory {max_memory!r} is not accepted; expected megabytes >= 16")
+    instances = _instances(problem, suite, param, _grid(grid, sweep), timeout=timeout, memory_mb=max_memory)
+    config = BenchmarkConfig(instances=instances, solvers=_solver_list(solvers_text, instances),
+                             options=_option_grid(option), seeds=seeds, master_seed=seed,
+                             budget=_budget(budget), name=f"suite {suite}" if suite else problem,
+                             precision=get_suite(suite).precision if suite else None)
+    # validates everything before the results directory is touched; plugin code runs isolated
+    p = plan(config, timeout=timeout, memory_mb=max_memory)
     ex = make_executor(executor, jobs, scheduler, timeout=timeout, memory_mb=max_memory)
     names = sorted({i.problem for i in instances}, key=[i.problem for i in instances].index)
     outdir = Path(out) if out else default_out(suite, names)

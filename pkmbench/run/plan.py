@@ -100,6 +100,9 @@ class BenchmarkConfig:
     budget: int | str | None = None
     #: what the benchmark is called in reports (a suite's name, the problems)
     name: str = ""
+    #: the finest target precision of the suite (`Suite.precision`; None: the analysis default),
+    #: stored in the manifest so that ties are judged alike without the suite installed
+    precision: float | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
@@ -257,6 +260,7 @@ class ProblemFacts:
     params: dict[str, Any]
     n_obj: int
     default_budget: int | None
+    dim: int = 0
 
 
 @dataclass
@@ -269,6 +273,8 @@ class ResolvedInstance:
     best_known: BestKnown | None
     default_budget: int | None
     description: str = ""
+    #: the instance's problem family (`Instance.family`, default the problem's name)
+    family: str = ""
 
     @property
     def problem_name(self) -> str:
@@ -305,8 +311,9 @@ def resolve_instance(inst: Instance) -> ResolvedInstance:
         # a multi-objective run's value is COCO's indicator difference to the reference set: 0 there
         bk = BestKnown(0.0, None, "the reference set (indicator difference 0)", False)
     budget = inst.default_budget if inst.default_budget is not None else prob.default_budget
-    facts = ProblemFacts(prob.name, dict(prob.params), int(prob.n_obj), prob.default_budget)
-    return ResolvedInstance(inst.name, facts, dict(prob.params), bk, budget, inst.description)
+    facts = ProblemFacts(prob.name, dict(prob.params), int(prob.n_obj), prob.default_budget, int(prob.dim))
+    return ResolvedInstance(inst.name, facts, dict(prob.params), bk, budget, inst.description,
+                            inst.family or inst.problem)
 
 
 def _parse(p: Any, value: Any, where: str) -> Any:
@@ -378,7 +385,11 @@ def plan_description(plan: Plan) -> dict[str, Any]:
         for var in plan.variants:
             groups.append({"instance": inst.name, "problem": inst.problem_name, "params": inst.params,
                            "solver": var.solver, "options": var.options,
-                           "budget": plan.budget_for(inst, var)})
+                           "budget": plan.budget_for(inst, var),
+                           "family": inst.family or inst.problem_name, "dimension": inst.problem.dim})
     c = plan.config
-    return {"name": c.name, "groups": groups, "seeds": c.seeds, "master_seed": c.master_seed,
-            "budget": c.budget, "runs": plan.count}
+    out = {"name": c.name, "groups": groups, "seeds": c.seeds, "master_seed": c.master_seed,
+           "budget": c.budget, "runs": plan.count}
+    if c.precision is not None:
+        out["precision"] = c.precision
+    return out

@@ -154,8 +154,9 @@ class ToySuite(Suite):
 
     name: ClassVar[str] = "toy-suite"
     description: ClassVar[str] = "toy-sphere at two scales and toy-constrained"
+    precision: ClassVar[float] = 1e-4  # coarser than the default: stored in the manifest
 
     def instances(self):
         return [Instance("sphere-1", "toy-sphere", {"scale": 1.0}),
                 Instance("sphere-3", "toy-sphere", {"scale": 3.0}, default_budget=90),
-                Instance("disc", "toy-constrained", {"rhs": 1.0}, best_known=0.5)]
+                Instance("disc", "toy-constrained", {"rhs": 1.0}, best_known=0.5, family="round")]
