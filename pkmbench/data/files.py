@@ -11,7 +11,7 @@ destination is left as it was (absent, or its previous content).
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -35,6 +35,19 @@ def _fsync_file(path: str) -> None:
         os.close(fd)
 
 
+def _create_beside(dest: Path) -> tuple[int, str]:
+    """A new temporary file beside ``dest``: its descriptor and path. Mode 0o666 less the umask, as ``open(dest, "w")`` would give
+    the destination (``tempfile.mkstemp``'s 0o600 would become the report's mode)."""
+    for _ in range(100):
+        tmp = str(dest.parent / f".{dest.name[:40]}.{secrets.token_hex(4)}.tmp{dest.suffix}")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+        except FileExistsError:
+            continue
+        return fd, tmp
+    raise FileExistsError(f"no free temporary name beside {dest}")
+
+
 @contextmanager
 def atomic_path(dest: str | os.PathLike[str]) -> Iterator[Path]:
     """A temporary path beside ``dest`` (same suffix) that becomes ``dest`` when the block ends.
@@ -43,8 +56,7 @@ def atomic_path(dest: str | os.PathLike[str]) -> Iterator[Path]:
     the same format. Nothing is renamed when the block raises.
     """
     dest = Path(dest)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name[:40]}.", suffix=f".tmp{dest.suffix}",
-                               dir=dest.parent)
+    fd, tmp = _create_beside(dest)
     os.close(fd)
     try:
         yield Path(tmp)
