@@ -193,6 +193,9 @@ BAD = [
      "--seeds '1e9' is not accepted; expected a positive integer"),
     (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--seed", "-1"],
      "--seed '-1' is not accepted; expected a non-negative integer"),
+    # catches: --timeout parsed by click's type=float (its 4-line usage error for a non-number)
+    (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--timeout", "abc"],
+     "--timeout 'abc' is not accepted; expected a number of seconds > 0"),
 ]
 
 

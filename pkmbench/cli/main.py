@@ -148,6 +148,17 @@ def _finite_target(ctx: Any, param: Any, text: str | None) -> float | None:
     return value
 
 
+def _seconds(ctx: Any, param: Any, text: str | None) -> float | None:
+    """``--timeout`` as a number in one line (`ConfigError`, exit 2), not click's usage error;
+    its range (> 0) is checked with the other limits in `_run`."""
+    if text is None or isinstance(text, float):
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"--timeout {text!r} is not accepted; expected a number of seconds > 0") from None
+
+
 @contextmanager
 def _writing(what: str, where: Any) -> Iterator[None]:
     """Turn a failed write of the report or an export into one line and exit status 3.
@@ -284,7 +295,7 @@ def _run_options(f: Any) -> Any:
         click.option("--executor", default="local", show_default=True,
                      type=click.Choice(["local", "dask"])),
         click.option("--scheduler", default=None, help="Dask scheduler address (with --executor dask)."),
-        click.option("--timeout", default=None, type=float,
+        click.option("--timeout", default=None, callback=_seconds, metavar="SECONDS",
                      help="Wall-clock seconds per run; a run over it is killed (stop reason timeout)."),
         click.option("--max-memory", default=None, metavar="MB",
                      callback=_integer("--max-memory", "an integer number of megabytes >= 16"),
