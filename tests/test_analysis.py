@@ -507,3 +507,23 @@ def test_a_stored_directory_with_families_in_its_manifest_is_ranked_by_family_wi
     assert suite["families"] == {"px[copy=0]": "X", "px[copy=1]": "X", "px[copy=2]": "X", "py": "Y"}
     fams = (tmp_path / "res" / "families.csv").read_text().splitlines()
     assert any(ln.startswith("Y,1,7,") for ln in fams) and any(ln.startswith("X,3,2,") for ln in fams)
+
+
+def test_a_run_stores_each_instances_family_and_dimension_for_the_report(toy, tmp_path):
+    """`pkmbench run` writes what `instance_facts` reads: a suite instance's declared family (not its
+    problem's name) and its dimension end up in the manifest, so the report ranks by that family.
+    catches: plan_description without family and dimension (the reader then finds no facts in any
+    manifest pkmbench writes and silently falls back to one family per problem)."""
+    from pkmbench.data.manifest import instance_facts
+    from pkmbench.data.store import ResultsStore
+    from pkmbench.plugin.suite import Instance
+    from pkmbench.run import BenchmarkConfig, execute_plan, plan
+    from pkmbench.run.executors.make import make_executor
+
+    insts = [Instance("s-a", "toy-sphere", family="spheres"), Instance("s-b", "toy-sphere", {"scale": 2.0}, family="spheres")]
+    p = plan(BenchmarkConfig(insts, ["toy-random"], seeds=1, budget=5))
+    execute_plan(p, tmp_path / "res", make_executor("local", 0), command="test",
+                echo=lambda s: None)
+    dim = p.instances[0].problem.dim
+    facts = instance_facts(ResultsStore(tmp_path / "res").manifest())
+    assert facts == {"s-a": {"family": "spheres", "dimension": dim}, "s-b": {"family": "spheres", "dimension": dim}}

@@ -261,6 +261,7 @@ class ProblemFacts:
     params: dict[str, Any]
     n_obj: int
     default_budget: int | None
+    dim: int = 0
 
 
 @dataclass
@@ -273,6 +274,8 @@ class ResolvedInstance:
     best_known: BestKnown | None
     default_budget: int | None
     description: str = ""
+    #: the instance's family (`Instance.family`; empty: its problem's name)
+    family: str = ""
 
     @property
     def problem_name(self) -> str:
@@ -309,8 +312,9 @@ def resolve_instance(inst: Instance) -> ResolvedInstance:
         # a multi-objective run's value is COCO's indicator difference to the reference set: 0 there
         bk = BestKnown(0.0, None, "the reference set (indicator difference 0)", False)
     budget = inst.default_budget if inst.default_budget is not None else prob.default_budget
-    facts = ProblemFacts(prob.name, dict(prob.params), int(prob.n_obj), prob.default_budget)
-    return ResolvedInstance(inst.name, facts, dict(prob.params), bk, budget, inst.description)
+    facts = ProblemFacts(prob.name, dict(prob.params), int(prob.n_obj), prob.default_budget, int(prob.dim))
+    return ResolvedInstance(inst.name, facts, dict(prob.params), bk, budget, inst.description,
+                            getattr(inst, "family", "") or "")
 
 
 def _parse(p: Any, value: Any, where: str) -> Any:
@@ -382,7 +386,9 @@ def plan_description(plan: Plan) -> dict[str, Any]:
         for var in plan.variants:
             groups.append({"instance": inst.name, "problem": inst.problem_name, "params": inst.params,
                            "solver": var.solver, "options": var.options,
-                           "budget": plan.budget_for(inst, var)})
+                           "budget": plan.budget_for(inst, var),
+                           # facts a report reads without the plugins (`data.manifest.instance_facts`)
+                           "family": inst.family or inst.problem_name, "dimension": inst.problem.dim})
     c = plan.config
     return {"name": c.name, "groups": groups, "seeds": c.seeds, "master_seed": c.master_seed,
             "budget": c.budget, "runs": plan.count}
