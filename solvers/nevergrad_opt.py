@@ -13,7 +13,7 @@ from pkmbench.plugin import penalty
 
 from pkmbench.plugin import isolated_global_rng
 
-__all__ = ["NevergradSolver", "NevergradNGOpt", "NevergradCMA", "NevergradDE", "NevergradPSO",
+__all__ = ["NevergradSolver", "NevergradNGOpt", "NevergradCMA", "NevergradDE", "NevergradPSO", "NevergradCMAG",
            "apply_numpy_compat", "import_nevergrad", "shutdown"]
 
 
@@ -164,3 +164,61 @@ def _variant(cls_name: str, name: str, optimizer: str, budget: int, what: str) -
 NevergradCMA = _variant("NevergradCMA", "nevergrad-cma", "CMA", 6_000, "CMA-ES")
 NevergradDE = _variant("NevergradDE", "nevergrad-de", "TwoPointsDE", 6_000, "TwoPointsDE")
 NevergradPSO = _variant("NevergradPSO", "nevergrad-pso", "PSO", 6_000, "PSO")
+
+
+class NevergradCMAG(NevergradSolver):
+    """nevergrad's CMA told the problem's constraint vector: ``tell(c, loss, constraint_violation=G)``.
+
+    nevergrad then adds its own penalty to the loss of a design with some ``g > 0``:
+    ``(a r + max(loss, 0)) (1 + told)^0.5 sum(max(g, 0)^0.5)`` (its default ``penalty_style``,
+    ``a = 1e5``, ``r = 1`` once half the budget has been told, else 0), and keeps such a design out
+    of its archive of bests. The loss must be finite: where the problem gives per-point values it
+    is ``max_j V_j`` (equal to ``f`` at a feasible design, finite everywhere), otherwise ``f`` at a
+    feasible design and, at an infeasible one, 1 + the largest finite ``f`` seen in the run (1
+    before any): nevergrad's penalty is proportional to the loss, so a loss of 0 there would leave
+    every infeasible design at 0, unranked, until a feasible one is found (seen on a toy whose
+    feasible set is 5 % of the box: no feasible design in 300 evaluations). Where the problem
+    gives no constraint vector, ``[violation]`` is told.
+    """
+
+    name: ClassVar[str] = "nevergrad-cma-g"
+    description: ClassVar[str] = ("nevergrad CMA-ES, batches of 30; infeasible: nevergrad's constraint_violation "
+                                  "= the problem's G, loss max V (else f, or 1 + the largest f seen)")
+    optimizer: ClassVar[str] = "CMA"
+    default_budget: ClassVar[int | None] = 6_000
+
+    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
+        ng = import_nevergrad()
+        budget = budget or type(self).default_budget or 3000
+        k = self.options["num_workers"]
+        lb, ub = problem.lower, problem.upper
+        span = ub - lb
+        use_G, use_V = problem.has_constraints, problem.has_pointwise
+        fmax = 0.0
+        seed = int(rng.integers(0, 2**32 - 1))
+        with isolated_global_rng(int(rng.integers(0, 2**32 - 1))), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            param = ng.p.Array(init=np.full(problem.dim, 0.5), lower=0.0, upper=1.0)
+            param.random_state = np.random.RandomState(seed)
+            opt = ng.optimizers.registry[self.optimizer](parametrization=param, budget=budget,
+                                                         num_workers=k)
+            nit = told = 0
+            try:
+                while told < budget:
+                    m = min(k, budget - told)
+                    cands = [opt.ask() for _ in range(m)]
+                    X = np.clip(lb + np.array([c.value for c in cands]) * span, lb, ub)
+                    ev = problem.evaluate(X, constraints=use_G, pointwise=use_V) if (use_G or use_V) \
+                        else problem.evaluate(X)
+                    fin = np.isfinite(ev.f)
+                    if fin.any():
+                        fmax = max(fmax, float(ev.f[fin].max()))
+                    loss = ev.values.max(axis=1) if use_V else np.where(fin, ev.f, fmax + 1.0)
+                    G = ev.G if use_G else ev.violation[:, None]
+                    for c, li, gi in zip(cands, loss.tolist(), G):
+                        opt.tell(c, li, constraint_violation=gi)
+                    told += m
+                    nit += 1
+            finally:
+                shutdown(opt)
+        return {"nit": nit, "message": f"{told} candidates told to {type(opt).__name__}"}

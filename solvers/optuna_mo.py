@@ -12,7 +12,11 @@ How they use the violation: optuna's ``constraints_func`` returns ``(violation,)
 uses constrained domination (a feasible trial dominates an infeasible one, infeasible ones compare by
 their summed positive constraint values, i.e. by violation); TPE splits the trials into feasible ones
 (ranked by non-domination and hypervolume contribution) and infeasible ones (ranked by violation)
-before building its good/bad densities. optuna needs finite values: an infeasible trial is told
+before building its good/bad densities. The ``-g`` variant ``optuna-tpe-g``
+returns the problem's constraint vector ``G`` instead (``(violation,)`` where it gives none); optuna
+then sums the positive parts of ``G`` itself, so infeasible trials are ranked by that sum rather than
+by the spec's violation (the same where the problem's violation is that sum), and feasibility is the
+same (every ``g <= 0``). optuna needs finite values: an infeasible trial is told
 ``1e12 (1 + violation)`` in every objective, which the constrained ranking never compares against
 a feasible one.
 
@@ -31,13 +35,15 @@ import numpy as np
 from pkmbench import Param, Solver
 from pkmbench.plugin import PENALTY
 
-__all__ = ["OptunaMO", "OptunaNSGA2", "OptunaTPE"]
+__all__ = ["OptunaMO", "OptunaNSGA2", "OptunaTPE", "OptunaTPEG"]
 
 
 class OptunaMO(Solver):
     """An optuna multi-objective sampler through batched ask and tell (see the module)."""
 
     sampler: ClassVar[str] = ""
+    #: tell ``constraints_func`` the problem's constraint vector G instead of ``(violation,)``
+    feed_G: ClassVar[bool] = False
     multiobjective: ClassVar[bool] = True
     requires: ClassVar[tuple[str, ...]] = ("optuna",)
 
@@ -60,7 +66,8 @@ class OptunaMO(Solver):
         n_obj = max(int(getattr(problem, "n_obj", 1)), 1)
         names = [f"x{i}" for i in range(problem.dim)]
         dists = {k: FloatDistribution(float(lo), float(hi)) for k, lo, hi in zip(names, lb, ub)}
-        violation: dict[int, float] = {}
+        violation: dict[int, Any] = {}
+        use_G = self.feed_G and problem.has_constraints
         seed = int(rng.integers(0, 2**31 - 1))
         verbosity = optuna.logging.get_verbosity()
         optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -68,17 +75,19 @@ class OptunaMO(Solver):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # optuna's ExperimentalWarning for constraints_func
-                sampler = self._sampler(seed, lambda t: (violation[t.number],))
+                sampler = self._sampler(seed, (lambda t: violation[t.number]) if use_G
+                                        else (lambda t: (violation[t.number],)))
                 study = optuna.create_study(directions=["minimize"] * n_obj, sampler=sampler)
                 while done < total:
                     m = min(self._batch(), total - done)
                     trials = [study.ask(dists) for _ in range(m)]
                     X = np.clip(np.array([[t.params[k] for k in names] for t in trials]), lb, ub)
-                    ev = problem.evaluate(X)
+                    ev = problem.evaluate(X, constraints=True) if use_G else problem.evaluate(X)
                     v = ev.violation
                     F = ev.f if ev.f.ndim == 2 else ev.f[:, None]
                     values = np.where((v > 0.0)[:, None], PENALTY * (1.0 + v)[:, None], F)
-                    for t, vi, row in zip(trials, v.tolist(), values.tolist()):
+                    cons = ev.G.tolist() if use_G else v.tolist()
+                    for t, vi, row in zip(trials, cons, values.tolist()):
                         violation[t.number] = vi
                         study.tell(t, row if n_obj > 1 else row[0])
                     done += m
@@ -131,3 +140,11 @@ class OptunaTPE(OptunaMO):
 
         return optuna.samplers.TPESampler(n_startup_trials=self.options["n_startup_trials"], seed=seed,
                                           multivariate=self.options["multivariate"], constraints_func=constraints)
+
+
+class OptunaTPEG(OptunaTPE):
+    """`OptunaTPE` with ``constraints_func`` returning the problem's constraint vector ``G``."""
+
+    name: ClassVar[str] = "optuna-tpe-g"
+    description: ClassVar[str] = "optuna TPESampler (MOTPE), batches of 10; infeasible: constraints_func G (the constraint vector)"
+    feed_G: ClassVar[bool] = True

@@ -9,7 +9,7 @@ import numpy as np
 from pkmbench import Param, Solver
 from pkmbench.plugin import penalty
 
-__all__ = ["PymooGA"]
+__all__ = ["PymooGA", "PymooGAG"]
 
 
 class PymooGA(Solver):
@@ -65,5 +65,46 @@ class PymooGA(Solver):
         termination = ("n_gen", o["n_gen"])
         seed = int(rng.integers(0, 2**31 - 1))
         res = minimize(_Wrapped(), algo, termination, seed=seed, verbose=False)
+        message = "feasible solution found" if res.X is not None else "no feasible solution found"
+        return {"nit": int(res.algorithm.n_gen), "message": message}
+
+
+class PymooGAG(PymooGA):
+    """`PymooGA` with the problem's constraint vector as pymoo's ``G`` (n, k) instead of ``[violation]``.
+
+    pymoo then computes each design's constraint violation itself, as the sum of the positive
+    parts of ``G`` (its default ``cv_ieq``), and ranks infeasible designs by it; a design is
+    feasible exactly when every ``g <= 0``, as for the problem. Where the problem gives no
+    constraint vector, ``G = [violation]`` (the same run as ``pymoo-ga``).
+    """
+
+    name: ClassVar[str] = "pymoo-ga-g"
+    description: ClassVar[str] = ("pymoo GA (SBX, polynomial mutation), pop 30; infeasible: native constraints, "
+                                  "G = the problem's constraint vector")
+
+    def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
+        from pymoo.algorithms.soo.nonconvex.ga import GA
+        from pymoo.core.problem import Problem as PymooProblem
+        from pymoo.optimize import minimize
+
+        counted = problem
+        lb, ub = problem.lower, problem.upper
+        use_G = problem.has_constraints
+        k = len(problem.constraint_names) if use_G else 1
+
+        class _Wrapped(PymooProblem):
+            def __init__(self) -> None:
+                super().__init__(n_var=counted.dim, n_obj=1, n_ieq_constr=k, xl=counted.lower, xu=counted.upper)
+
+            def _evaluate(self, x: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+                X = np.clip(x, lb, ub)
+                ev = counted.evaluate(X, constraints=True) if use_G else counted.evaluate(X)
+                out["F"] = penalty(ev.f, ev.violation)[:, None]
+                out["G"] = ev.G if use_G else ev.violation[:, None]
+
+        o = self.options
+        algo = GA(pop_size=o["pop_size"], eliminate_duplicates=o["eliminate_duplicates"])
+        seed = int(rng.integers(0, 2**31 - 1))
+        res = minimize(_Wrapped(), algo, ("n_gen", o["n_gen"]), seed=seed, verbose=False)
         message = "feasible solution found" if res.X is not None else "no feasible solution found"
         return {"nit": int(res.algorithm.n_gen), "message": message}

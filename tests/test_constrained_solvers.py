@@ -166,3 +166,100 @@ def test_budget_respected(cls):
     p = Minimax()
     cp = _run(cls(), p, 37)
     assert cp.nfev == 37 == p.evaluated
+
+
+# -- the "-g" variants of pymoo, optuna and nevergrad (the constraint vector instead of the violation) ----
+
+class TwoCuts(Problem):
+    """min (x0 - 2)^2 + (x1 - 1)^2 s.t. g1 = x0 + x1 - 1 <= 0, g2 = x0 - 0.8 <= 0 on [0, 3]^2, whose
+    violation is ``max(g1, 0) + 1000 max(g2, 0)`` (a spec that weighs its terms, not the plain sum).
+
+    Hand-worked: on x0 = 0.8, x0 + x1 = 1 gives (0.8, 0.2), f* = 1.2^2 + 0.8^2 = 2.08; KKT:
+    -grad f = (2.4, 1.6) = 1.6 (1, 1) + 0.8 (1, 0), both multipliers positive, both constraints active.
+    """
+
+    name: ClassVar[str] = "test-two-cuts"
+    description: ClassVar[str] = "test toy"
+    constraint_names = ("x0+x1<=1", "x0<=0.8")
+
+    def _variables(self) -> list[Variable]:  # feasible: about 5 % of the box
+        return [Variable("x0", 0.0, 3.0), Variable("x1", 0.0, 3.0)]
+
+    def _constraints(self, X: np.ndarray) -> np.ndarray:
+        return np.stack([X[:, 0] + X[:, 1] - 1.0, X[:, 0] - 0.8], axis=1)
+
+    def _violation_of(self, G: np.ndarray) -> np.ndarray:
+        P = np.maximum(G, 0.0)
+        return P[:, 0] + 1000.0 * P[:, 1]
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        v = self._violation_of(self._constraints(X))
+        return np.where(v > 0, np.inf, (X[:, 0] - 2) ** 2 + (X[:, 1] - 1) ** 2), v
+
+
+class _Recorded:
+    """Keeps every population the problem evaluated (to compare two runs design by design)."""
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.seen: list[np.ndarray] = []
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self.seen.append(X.copy())
+        return super()._evaluate(X)
+
+
+class TwoCutsSummed(TwoCuts):
+    """The same problem with the plain sum of positive parts as its violation (and no vector)."""
+
+    _constraints = Problem._constraints
+    constraint_names = ()
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        G = np.stack([X[:, 0] + X[:, 1] - 1.0, X[:, 0] - 0.8], axis=1)
+        v = np.maximum(G, 0.0).sum(axis=1)
+        return np.where(v > 0, np.inf, (X[:, 0] - 2) ** 2 + (X[:, 1] - 1) ** 2), v
+
+
+def _g_pairs():
+    from pkmbench_solvers.optuna_mo import OptunaTPE, OptunaTPEG
+    from pkmbench_solvers.pymoo_ga import PymooGA, PymooGAG
+
+    return [(PymooGAG, PymooGA, 150), (OptunaTPEG, OptunaTPE, 40)]
+
+
+@pytest.mark.parametrize("pair", _g_pairs(), ids=lambda p: p[0].name)
+def test_g_variant_ranks_by_the_constraint_vector(pair):
+    """pymoo and optuna sum the positive parts of the constraints they are given. Fed with G, the
+    ``-g`` variant on TwoCuts (violation weighted 1:1000) must follow exactly the run of today's
+    variant on TwoCutsSummed (violation = the plain sum of G's positive parts, told as one number),
+    and differ from today's variant on TwoCuts itself.
+
+    catches: the ``-g`` variant still passing the summed violation (its run would equal today's on
+    TwoCuts), G with a flipped sign or a column dropped or swapped with f (runs would differ).
+    """
+    g_cls, plain_cls, budget = pair
+    rec = {name: type(name, (_Recorded, base), {})() for name, base in
+           (("g", TwoCuts), ("twin", TwoCutsSummed), ("plain", TwoCuts))}
+    _run(g_cls(), rec["g"], budget, seed=3)
+    _run(plain_cls(), rec["twin"], budget, seed=3)
+    _run(plain_cls(), rec["plain"], budget, seed=3)
+    designs = {k: np.vstack(p.seen) for k, p in rec.items()}
+    assert len(designs["g"]) == budget
+    assert np.array_equal(designs["g"], designs["twin"])
+    assert not np.array_equal(designs["g"], designs["plain"])
+
+
+def test_nevergrad_cma_g_reaches_the_active_constraint_optimum():
+    """nevergrad-cma-g, told G as nevergrad's constraint violation (> 0 violated), ends near the
+    hand-worked optimum of HalfPlane, (1, 0) with f* = 2 on the constraint.
+
+    catches: G told with the wrong sign (nevergrad would then penalise the feasible side and its
+    mean would settle among infeasible designs, recording nothing near 2), an infinite loss at
+    infeasible designs (nevergrad refuses to rank them: CMA's mean then wanders).
+    """
+    from pkmbench_solvers.nevergrad_opt import NevergradCMAG
+
+    cp = _run(NevergradCMAG(), HalfPlane(), 300, seed=2)
+    assert cp.fun == pytest.approx(2.0, rel=1e-2)
+    assert cp.x == pytest.approx([1.0, 0.0], abs=0.1)
