@@ -1,12 +1,14 @@
 """Adapter overhead: each library's own loop run directly against the same run through pkmbench.
 
-For every library adapter (scipy-nm, scipy-de, pymoo-ga, pyswarms-pso and the four
-nevergrad ones) this times, on crc-eai with the adapter's default options:
+For every library adapter (scipy-nm, scipy-de, pymoo-ga, pyswarms-pso, the four
+nevergrad ones, and the variants fed with the constraint vector G: pymoo-ga-g, optuna-tpe-g,
+nevergrad-cma-g) this times, on crc-eai with the adapter's default options:
 
 * **direct**: the library driven as its own documentation shows, with the same
   settings, seed and start, on a plain vectorized objective ``penalty(evaluate(X))``
-  (the problem's public ``evaluate``, the adapter's static penalty) that stops the
-  library at the same evaluation budget;
+  (the problem's public ``evaluate``, the adapter's static penalty; for the ``-g`` variants
+  ``evaluate(X, constraints=True)`` and G handed to the library's own constraint interface) that
+  stops the library at the same evaluation budget;
 * **pkmbench**: the same run through ``pkmbench.runner.execute`` in-process (the
   adapter, the runner's counted wrapper and the record), run index 0 of master seed 0.
 
@@ -51,6 +53,10 @@ DEFAULT = pkmbench.get_problem("crc-eai").default_budget
 BUDGETS: dict[str, int | None] = {
     "scipy-nm": None, "scipy-de": DEFAULT, "pymoo-ga": DEFAULT, "pyswarms-pso": DEFAULT,
     "nevergrad-ngopt": 600, "nevergrad-cma": 3_000, "nevergrad-de": 3_000, "nevergrad-pso": 3_000,
+    # the variants fed with the constraint vector G (issue 22), at small budgets (on a loaded machine
+    # a nevergrad evaluation costs about 20 ms, a TPE trial with G more than 0.1 s): TPE's
+    # ask cost grows with the trials (and with G's 171 values per trial stored in each)
+    "pymoo-ga-g": DEFAULT, "optuna-tpe-g": 100, "nevergrad-cma-g": 600,
 }
 
 
@@ -71,12 +77,12 @@ class Objective:
         self.nfev, self.best = 0, np.inf
         self.sizes: dict[int, int] = {}  # evaluate calls by population size
 
-    def evaluate(self, X: np.ndarray) -> Any:
+    def evaluate(self, X: np.ndarray, **extras: bool) -> Any:
         X = np.atleast_2d(X)
         stop = self.budget is not None and self.nfev + len(X) >= self.budget
         if stop:
             X = X[: self.budget - self.nfev]
-        ev = self.problem.evaluate(X)
+        ev = self.problem.evaluate(X, **extras) if extras else self.problem.evaluate(X)
         self.sizes[len(X)] = self.sizes.get(len(X), 0) + 1
         self.nfev += len(X)
         if len(X):
@@ -180,11 +186,82 @@ def direct_nevergrad(optimizer: str) -> Callable[..., None]:
     return run
 
 
+def direct_pymoo_ga_g(problem: Any, obj: Objective, rng: np.random.Generator, o: dict[str, Any]) -> None:
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+    from pymoo.core.problem import Problem as PymooProblem
+    from pymoo.optimize import minimize
+
+    class P(PymooProblem):
+        def __init__(self) -> None:
+            super().__init__(n_var=problem.dim, n_obj=1, n_ieq_constr=len(problem.constraint_names),
+                             xl=problem.lower, xu=problem.upper)
+
+        def _evaluate(self, x: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+            ev = obj.evaluate(x, constraints=True)
+            out["F"] = penalty(ev.f, ev.violation)[:, None]
+            out["G"] = ev.G
+
+    minimize(P(), GA(pop_size=o["pop_size"], eliminate_duplicates=o["eliminate_duplicates"]),
+             ("n_gen", o["n_gen"]), seed=int(rng.integers(0, 2**31 - 1)), verbose=False)
+
+
+def direct_optuna_tpe_g(problem: Any, obj: Objective, rng: np.random.Generator, o: dict[str, Any]) -> None:
+    import optuna
+    from optuna.distributions import FloatDistribution
+
+    names = [f"x{i}" for i in range(problem.dim)]
+    dists = {k: FloatDistribution(float(lo), float(hi)) for k, lo, hi in zip(names, problem.lower, problem.upper)}
+    cons: dict[int, list[float]] = {}
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sampler = optuna.samplers.TPESampler(n_startup_trials=o["n_startup_trials"], seed=int(rng.integers(0, 2**31 - 1)),
+                                             multivariate=o["multivariate"], constraints_func=lambda t: cons[t.number])
+        study = optuna.create_study(directions=["minimize"], sampler=sampler)
+        done = 0
+        while done < obj.budget:
+            trials = [study.ask(dists) for _ in range(min(o["batch"], obj.budget - done))]
+            X = np.array([[t.params[k] for k in names] for t in trials])
+            ev = obj.evaluate(X, constraints=True)
+            for t, g, val in zip(trials, ev.G.tolist(), penalty(ev.f, ev.violation).tolist()):
+                cons[t.number] = g
+                study.tell(t, val)
+            done += len(trials)
+
+
+def direct_nevergrad_cma_g(problem: Any, obj: Objective, rng: np.random.Generator, o: dict[str, Any]) -> None:
+    import nevergrad as ng
+
+    from pkmbench_solvers.nevergrad_opt import shutdown
+
+    k, budget = o["num_workers"], obj.budget
+    lb, ub = problem.lower, problem.upper
+    span = ub - lb
+    seed = int(rng.integers(0, 2**32 - 1))
+    with isolated_global_rng(int(rng.integers(0, 2**32 - 1))), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        param = ng.p.Array(init=np.full(problem.dim, 0.5), lower=0.0, upper=1.0)
+        param.random_state = np.random.RandomState(seed)
+        opt = ng.optimizers.registry["CMA"](parametrization=param, budget=budget, num_workers=k)
+        try:
+            told = 0
+            while told < budget:
+                cands = [opt.ask() for _ in range(min(k, budget - told))]
+                X = np.clip(lb + np.array([c.value for c in cands]) * span, lb, ub)
+                ev = obj.evaluate(X, constraints=True, pointwise=True)  # crc-eai gives both
+                for c, loss, g in zip(cands, ev.values.max(axis=1).tolist(), ev.G):
+                    opt.tell(c, loss, constraint_violation=g)
+                told += len(cands)
+        finally:
+            shutdown(opt)
+
+
 DIRECT: dict[str, Callable[..., None]] = {
     "scipy-nm": direct_scipy_nm, "scipy-de": direct_scipy_de, "pymoo-ga": direct_pymoo_ga,
     "pyswarms-pso": direct_pyswarms, "nevergrad-ngopt": direct_nevergrad("NGOpt"),
     "nevergrad-cma": direct_nevergrad("CMA"), "nevergrad-de": direct_nevergrad("TwoPointsDE"),
-    "nevergrad-pso": direct_nevergrad("PSO"),
+    "nevergrad-pso": direct_nevergrad("PSO"), "pymoo-ga-g": direct_pymoo_ga_g,
+    "optuna-tpe-g": direct_optuna_tpe_g, "nevergrad-cma-g": direct_nevergrad_cma_g,
 }
 
 

@@ -263,3 +263,36 @@ def test_nevergrad_cma_g_reaches_the_active_constraint_optimum():
     cp = _run(NevergradCMAG(), HalfPlane(), 300, seed=2)
     assert cp.fun == pytest.approx(2.0, rel=1e-2)
     assert cp.x == pytest.approx([1.0, 0.0], abs=0.1)
+
+
+def _local_vs_global():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "local_vs_global.py"
+    spec = importlib.util.spec_from_file_location("local_vs_global", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_local_vs_global_doc_is_generated_from_its_summary():
+    """docs/local-vs-global.md's generated blocks are exactly what benchmarks/local_vs_global.py
+    renders from the committed docs/data/local-vs-global/summary.json; a summary with one mean rank
+    changed renders a different ranking block and reading.
+
+    catches: a number or comparative sentence edited by hand in the page, a summary re-extracted
+    without --write, a renderer that ignores the data it is given.
+    """
+    import copy
+    import json
+
+    mod = _local_vs_global()
+    assert mod.check() == []
+    s = json.loads(mod.SUMMARY.read_text())
+    t = copy.deepcopy(s)
+    worst = max(t["ranking"]["mean_ranks"], key=t["ranking"]["mean_ranks"].get)
+    t["ranking"]["mean_ranks"][worst] = 0.5  # now the best
+    a, b = mod.render(s), mod.render(t)
+    assert a["ranking"] != b["ranking"] and a["reading"] != b["reading"]
+    assert f"`{worst}` (0.50)" in b["reading"]
