@@ -296,3 +296,26 @@ def test_local_vs_global_doc_is_generated_from_its_summary():
     a, b = mod.render(s), mod.render(t)
     assert a["ranking"] != b["ranking"] and a["reading"] != b["reading"]
     assert f"`{worst}` (0.50)" in b["reading"]
+
+
+def test_scipy_local_solvers_run_on_one_blas_thread():
+    """While scipy-slsqp solves, every BLAS library loaded in the process (scipy's own OpenBLAS too,
+    which numba loads when it compiles a kernel, after the runner's limit) has one thread.
+
+    catches: the run's record depending on the BLAS thread count: SLSQP on crc-eai at 2,000
+    evaluations ended at 0.9957027941 with 1 thread and 0.9957028440 with 2.
+    """
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    seen: list[int] = []
+
+    class Spy(HalfPlane):
+        def _evaluate(self, X):
+            seen.extend(i["num_threads"] for i in threadpool_info())
+            return super()._evaluate(X)
+
+    import scipy.linalg  # noqa: F401  (scipy's BLAS loaded)
+
+    with threadpool_limits(limits=2):  # as an unlimited library would be
+        _run(ScipySLSQP(starts=1), Spy(), 30)
+    assert seen and set(seen) == {1}
