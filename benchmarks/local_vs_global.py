@@ -1,10 +1,10 @@
 """Local versus global on the `pkm` suite: the numbers and sentences of docs/local-vs-global.md.
 
-    python benchmarks/local_vs_global.py --extract LOCAL_DIR GLOBAL_DIR [--meta KEY=VALUE ...]
+    python benchmarks/local_vs_global.py --extract LOCAL_DIR [LOCAL_DIR ...] GLOBAL_DIR [--meta KEY=VALUE ...]
     python benchmarks/local_vs_global.py --write
     python benchmarks/local_vs_global.py --check
 
-* ``--extract``: reads the stored runs of two results directories (``LOCAL_DIR``: the constrained
+* ``--extract``: reads the stored runs of results directories (``LOCAL_DIR``s: the constrained
   multistart solvers and CMA-ES with its constraint handling; ``GLOBAL_DIR``: scipy-de, paper-pso,
   nevergrad-cma), keeps the instances on which every solver of ``SOLVERS`` has all its runs at the
   same budget and master seed (the others are listed as left out), and writes
@@ -60,16 +60,25 @@ def _round(x: Any, digits: int = 6) -> Any:
 
 
 def _load(d: Path) -> list[dict[str, Any]]:
-    return [json.loads(line) for line in (d / "runs.jsonl").read_text().splitlines() if line.strip()]
+    f = d / "runs.jsonl"
+    if not f.exists():  # a run that stored nothing yet
+        return []
+    return [json.loads(line) for line in f.read_text().splitlines() if line.strip()]
 
 
-def extract(local_dir: Path, global_dir: Path, meta: dict[str, str]) -> dict[str, Any]:
+def extract(local_dirs: list[Path], global_dir: Path, meta: dict[str, str]) -> dict[str, Any]:
     import numpy as np
 
     from pkmbench.analysis import rank_solvers, runtime_ecdf
     from pkmbench.report.suiteplots import cd_diagram, runtime_ecdf_plot
 
-    recs = [r for r in _load(local_dir) + _load(global_dir) if r["solver"] in SOLVERS and r["run_index"] < SEEDS]
+    # one record per (instance, solver, run index): a later directory's replaces an earlier one's
+    one: dict[tuple[str, str, int], dict[str, Any]] = {}
+    for d in [*local_dirs, global_dir]:
+        for r in _load(d):
+            if r["solver"] in SOLVERS and r["run_index"] < SEEDS:
+                one[(r["instance"], r["solver"], r["run_index"])] = r
+    recs = list(one.values())
     by: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for r in recs:
         by.setdefault(r["instance"], {}).setdefault(r["solver"], []).append(r)
@@ -112,7 +121,7 @@ def extract(local_dir: Path, global_dir: Path, meta: dict[str, str]) -> dict[str
         pdf.unlink()  # the PNGs are what the page shows
     summary = {
         "solvers": {"local": list(LOCAL), "global": list(GLOBAL)},
-        "sources": {"local": str(local_dir), "global": str(global_dir)}, "measured": meta,
+        "sources": {"local": [str(d) for d in local_dirs], "global": str(global_dir)}, "measured": meta,
         "seeds": seeds, "instances": kept, "left_out": left, "families": ecdf["families"],
         "max_budget": top, "auc": {s: v["auc"] for s, v in ecdf["solvers"].items()},
         "ecdf_at": at, "weighting_note": ecdf["weighting_note"],
@@ -246,13 +255,13 @@ def check() -> list[str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--extract", nargs=2, metavar=("LOCAL_DIR", "GLOBAL_DIR"))
+    ap.add_argument("--extract", nargs="+", metavar="DIR", help="LOCAL_DIR [LOCAL_DIR ...] GLOBAL_DIR")
     ap.add_argument("--meta", action="append", default=[], help="KEY=VALUE: how the data were measured")
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--check", action="store_true")
     a = ap.parse_args()
     if a.extract:
-        s = extract(Path(a.extract[0]), Path(a.extract[1]), dict(m.split("=", 1) for m in a.meta))
+        s = extract([Path(d) for d in a.extract[:-1]], Path(a.extract[-1]), dict(m.split("=", 1) for m in a.meta))
         print(f"{len(s['instances'])} instances kept, left out: {s['left_out']}")
     if a.write:
         write()
