@@ -11,7 +11,8 @@
   ``docs/data/local-vs-global/summary.json``: pkmbench's own runtime ECDF and ranking
   (`pkmbench.analysis.runtime_ecdf`, `rank_solvers`, both family-weighted as the report's), a few
   numbers per instance, and the two figures (`pkmbench.report.suiteplots`) beside it.
-* ``--write``: rewrites the generated blocks of docs/local-vs-global.md from the summary.
+* ``--write``: rewrites the generated blocks (``<!-- lvg: NAME -->`` ... ``<!-- end lvg -->``; not
+  docs_claims.py's markers) of docs/local-vs-global.md from the summary.
 * ``--check``: exits 1 when a generated block differs from what the summary gives.
 
 --write and --check need only the standard library. Significance: Holm-adjusted p < ALPHA.
@@ -40,7 +41,7 @@ SOLVERS = LOCAL + GLOBAL
 SEEDS = 3
 #: budget fractions at which the ECDF is read out in the text
 FRACTIONS = (0.01, 0.1, 1.0)
-BLOCK = re.compile(r"(<!-- generated: (\w[\w-]*) -->\n)(.*?)(<!-- end generated -->)", re.S)
+BLOCK = re.compile(r"(<!-- lvg: (\w[\w-]*) -->\n)(.*?)(<!-- end lvg -->)", re.S)
 
 
 # --------------------------------------------------------------------------- extraction
@@ -164,7 +165,7 @@ def render(s: dict[str, Any]) -> dict[str, str]:
              f"({len(fams)} {'family' if len(fams) == 1 else 'families'}: {', '.join(fams)}), {s['seeds']} runs each, every solver at the "
              f"instance's default budget (the same for all), master seed 0."]
     if left:
-        lines.append("Left out (every solver must have all its runs there): "
+        lines.append("Left out (each compared solver needs its stored runs there): "
                      + "; ".join(f"{i} ({why})" for i, why in sorted(left.items())) + ".")
     lines.append(s["weighting_note"])
     out["scope"] = "\n\n".join(lines) + "\n"
@@ -205,8 +206,8 @@ def render(s: dict[str, Any]) -> dict[str, str]:
         post = ("Pairs with Holm-adjusted p < 0.05: "
                 + "; ".join(f"`{p['a']}` vs `{p['b']}` (p = {_num(p['p_holm']):.3g})" for p in sig) + ".")
     else:
-        post = (f"No pair of solvers differs significantly (every Holm-adjusted p >= {r['alpha']}; "
-                f"the smallest is {min(_num(p['p_holm']) for p in r['pairs']):.3g}).")
+        post = (f"No pair of solvers has a Holm-adjusted p below {r['alpha']} "
+                f"(the smallest is {min(_num(p['p_holm']) for p in r['pairs']):.3g}).")
     lines.append(f"{r['blocks']} {'block' if r['blocks'] == 1 else 'blocks'} (families); {test}. {post}")
     out["ranking"] = "\n".join(lines) + "\n"
 
@@ -222,11 +223,11 @@ def render(s: dict[str, Any]) -> dict[str, str]:
              f"(instance, target, run) triples are hit by {_names(best_early)} ({early[best_early[0]]:.3f}); "
              f"at the full budget by {_names(best_full)} ({full[best_full[0]]:.3f}).",
              f"* Best mean rank of the final values: {_names([ranked[0]])} ({mr[ranked[0]]:.2f}); "
-             + ("the ranking separates it significantly from "
+             + ("its Holm-adjusted p is below 0.05 against "
                 + _names(sorted({p['a'] if p['b'] == ranked[0] else p['b'] for p in sig if ranked[0] in (p['a'], p['b'])}))
                 + "." if any(ranked[0] in (p["a"], p["b"]) for p in sig)
-                else "no other solver is significantly worse on these few blocks, so the order is a "
-                     "tendency, not a finding.")]
+                else "no other solver has a Holm-adjusted p below 0.05 against it on these few blocks, "
+                     "so the order is a tendency, not a finding.")]
     wins = [i for i in inst
             if min(_num(s["per_instance"][i]["solvers"][n]["median"]) for n in loc)
             <= min(_num(s["per_instance"][i]["solvers"][n]["median"]) for n in s["solvers"]["global"])]
