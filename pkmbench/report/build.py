@@ -496,6 +496,19 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
                           f"({store.runs_path.name} missing or empty; --all reports every stored run)")
     records = stats.label_records(records)
     records.sort(key=lambda r: (r["instance"], r["label"], r["run_index"]))
+    if any(int(r.get("n_obj") or 1) > 1 for r in records):  # multi-objective runs: report/biobj.py
+        from .biobj import write_biobj_report
+
+        so = {r["run_id"]: r["instance"] for r in records if int(r.get("n_obj") or 1) == 1}
+        mo_text = write_biobj_report(Path(path) / "biobj" if so else Path(path),
+                                     [r for r in records if int(r.get("n_obj") or 1) > 1],
+                                     manifest=store.manifest(), context=which, plots=plots, html=html,
+                                     latex_doc=latex_doc, families=families, weighting=weighting,
+                                     title="pkmbench report: multi-objective runs")
+        if not so:
+            return mo_text
+        return write_report(path, target, html, plots, latex_doc, so, families=families,
+                            weighting=weighting) + "\n\nMulti-objective runs (biobj/report.md):\n" + mo_text
     skipped = store.skipped_summary() if hasattr(store, "skipped_summary") else None
     manifest = store.manifest()
     reps = instance_reports(records)
