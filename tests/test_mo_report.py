@@ -1,0 +1,209 @@
+"""The multi-objective analysis and report (issue 21.5): indicators against a hand-worked 2-D case,
+runtime ECDF and ERT on hand-made records, and the report's table values on a tiny stored results
+directory, checked against a separately written per-point computation."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pkmbench.analysis import biobj as an
+from pkmbench.data import biobj as mo
+
+
+def rec(instance, solver, run_index, trace, F=None, X=None, status="ok", budget=2000, nfev=2000,
+        problem="p", params=None):
+    """A minimal multi-objective run record (format 2 keys the analysis reads)."""
+    F = [] if F is None else [list(map(float, f)) for f in F]
+    return {"run_id": f"{instance}-{solver}-{run_index}", "instance": instance, "problem": problem,
+            "params": params or {}, "solver": solver, "options": {}, "budget": budget, "run_index": run_index,
+            "status": status, "stop_reason": "budget" if status == "ok" else "failed", "nfev": nfev,
+            "trace": trace, "fun": trace[-1][1] if trace else None, "feasible": bool(F), "x": None,
+            "violation": 0.0, "wall_s": 0.1, "cpu_s": 0.1, "objective_s": 0.0, "nit": 1, "message": "",
+            "traceback": "", "diagnostics": {}, "best_known": 0.0, "versions": {}, "n_obj": 2,
+            "archive": {"F": F, "X": X, "nfev": list(range(1, len(F) + 1))}, "seed": None}
+
+
+# ideal (1, 10), nadir (3, 30): normalised N = ((f1 - 1) / 2, (f2 - 10) / 20)
+IDEAL, NADIR = (1.0, 10.0), (3.0, 30.0)
+REF_N = np.array([[0.2, 0.6], [0.6, 0.2]])
+
+
+def raw(N):
+    N = np.asarray(N, dtype=float)
+    return np.asarray(IDEAL) + N * (np.asarray(NADIR) - np.asarray(IDEAL))
+
+
+def test_indicators_of_an_archive_against_a_hand_worked_reference_set():
+    """Reference set N = {(0.2, 0.6), (0.6, 0.2)}: HV w.r.t. (1, 1) = 0.4 * 0.4 + 0.4 * 0.8 = 0.48.
+    Archive {(0.4, 0.4)}: HV 0.36, so ΔHV = 0.12; IGD+ = mean(0.2, 0.2) = 0.2; eps+ = 0.2.
+    Archive {(1.5, 0.5)} dominates nothing in the ROI: indicator = -distance = -0.5, ΔHV = 0.98.
+
+    catches: IGD+/eps computed in raw units (0.4 and 4 here, not 0.2), a ΔHV with the wrong sign or
+    without the reference value, the penalty outside the ROI dropped, an empty/failed run not inf."""
+    ref = an.Reference(IDEAL, NADIR, raw(REF_N))
+    assert ref.value == pytest.approx(0.48, abs=1e-12)
+    got = an.run_indicators(rec("i", "s", 0, [[1, 0.12]], F=raw([[0.4, 0.4]])), ref)
+    assert got["hv_diff"] == pytest.approx(0.12, abs=1e-12)
+    assert got["igd_plus"] == pytest.approx(0.2, abs=1e-12)
+    assert got["eps_add"] == pytest.approx(0.2, abs=1e-12)
+    out = an.run_indicators(rec("i", "s", 0, [[1, 0.98]], F=raw([[1.5, 0.5]])), ref)
+    assert out["hv_diff"] == pytest.approx(0.98, abs=1e-12)
+    # the reference set itself: 0 for all three; a point beyond it: negative ΔHV
+    same = an.run_indicators(rec("i", "s", 0, [[1, 0.0]], F=raw(REF_N)), ref)
+    assert same["hv_diff"] == pytest.approx(0.0, abs=1e-12) and same["igd_plus"] == 0 and same["eps_add"] == 0
+    better = an.run_indicators(rec("i", "s", 0, [[1, 0.0]], F=raw([[0.2, 0.2]])), ref)
+    assert better["hv_diff"] == pytest.approx(0.48 - 0.64, abs=1e-12)
+    assert better["eps_add"] == pytest.approx(0.0, abs=1e-12)  # max(0, -0.4) at both reference points
+    for r in (rec("i", "s", 0, []), rec("i", "s", 0, [[1, 0.1]], F=raw([[0.4, 0.4]]), status="failed")):
+        assert an.run_indicators(r, ref)["hv_diff"] == math.inf
+
+
+def _ecdf_records():
+    a = [rec("I1", "A", 0, [[10, 0.5], [100, 0.05], [1000, 0.005]]),
+         rec("I1", "A", 1, [[50, 0.2]]),
+         rec("I1", "A", 2, [[5, 0.001]], status="failed"),          # a failed run: never hits
+         rec("I3", "A", 0, [[1, 0.001]], problem="q")]               # another family: hits all at 1
+    return a
+
+
+def test_ert_and_ecdf_on_hand_made_records():
+    """I1 (family p), solver A, targets 0.1 and 0.01: run 0 hits them at 100 and 1000, run 1 never
+    (2000 evaluations), run 2 failed (2000, never). ERT(0.1) = (100 + 2000 + 2000) / 1 = 4100,
+    ERT(0.01) = (1000 + 4000) / 1 = 5000. I3 (family q): hit at 1. With each family weighing 1/2
+    and I1's half split over 2 targets x 3 runs: ECDF(500) = 1/2 * 1/6 + 1/2 = 7/12, ECDF(1000) =
+    1/2 * 2/6 + 1/2 = 2/3; per instance (each 1/2, the same here) and with the families merged.
+
+    catches: a failed run counted as a success, ERT over successful runs only, the weighting
+    dropped (plain triple fraction 5/8 at 500), the hit read as '<' rather than '<='."""
+    recs = _ecdf_records()
+    e = an.ert_table(recs, (0.1, 0.01))["I1"]["A"]
+    assert [x["ert"] for x in e] == [4100.0, 5000.0]
+    assert [x["successes"] for x in e] == [1, 1]
+    ec = an.runtime_ecdf(recs, targets=(0.1, 0.01), budgets=[1, 99, 100, 500, 1000, 2000])
+    np.testing.assert_allclose(ec["solvers"]["A"]["ecdf"], [0.5, 0.5, 7 / 12, 7 / 12, 2 / 3, 2 / 3])
+    # the area: weighted mean of 1 - log10(t) / log10(2000) over the triples hit
+    w1 = 0.5 / 6
+    auc = w1 * (1 - 2 / math.log10(2000)) + w1 * (1 - 3 / math.log10(2000)) + 0.5 * 1.0
+    assert ec["solvers"]["A"]["auc"] == pytest.approx(auc, rel=1e-12)
+    # target exactly reached: 0.05 <= 0.05
+    assert an.ert_table(recs, (0.05,))["I1"]["A"][0]["ert"] == 4100.0
+
+
+def test_ecdf_weighs_families_then_instances():
+    """Add I2 (family p, one run hitting both targets at 1). Per family: p's half is split over I1
+    and I2, so ECDF(500) = 1/4 * 1/6 + 1/4 + 1/2 = 19/24; per instance (1/3 each): 1/18 + 2/3.
+
+    catches: family weighting that splits by runs or ignores the family (13/18 for both)."""
+    recs = _ecdf_records() + [rec("I2", "A", 0, [[1, 0.001]])]
+    fam = an.runtime_ecdf(recs, targets=(0.1, 0.01), budgets=[500])
+    ins = an.runtime_ecdf(recs, targets=(0.1, 0.01), budgets=[500], weighting="instance")
+    assert fam["solvers"]["A"]["ecdf"][0] == pytest.approx(19 / 24)
+    assert ins["solvers"]["A"]["ecdf"][0] == pytest.approx(13 / 18)
+
+
+def test_the_grid_is_cocos_bbob_biobj_targets():
+    """cocopp's bbob-biobj pprldmany_target_values: 10**0 ... 10**-5 in steps of 0.1, 0, then
+    -10**-5 ... -10**-4 in steps of 0.2 (58 values). catches: a 0.2-step or a positive-only grid."""
+    t = np.array(an.ECDF_TARGETS)
+    assert len(t) == 58 and t[0] == 1.0 and t[50] == pytest.approx(1e-5) and t[51] == 0.0
+    np.testing.assert_allclose(t[1:4], [10 ** -0.1, 10 ** -0.2, 10 ** -0.3])
+    np.testing.assert_allclose(t[52:], [-1e-5, -10 ** -4.8, -10 ** -4.6, -10 ** -4.4, -10 ** -4.2, -1e-4])
+
+
+# -------------------------------------------------------------------------- the report
+
+def _hv2(N):
+    """2-D hypervolume of normalised points w.r.t. (1, 1), by a per-point sweep (test oracle), after
+    COCO's extreme-point rule (a coordinate at 0 with the other below 1 sets the other to 1)."""
+    N = np.array(N, dtype=float)
+    for i in (0, 1):
+        hit = (np.abs(N[:, i]) < 1e-13) & (N[:, 1 - i] < 1)
+        N[hit, 1 - i] = 1.0
+    P = sorted(tuple(p) for p in N if p[0] < 1 and p[1] < 1)
+    hv, best_y = 0.0, 1.0
+    xs = [p[0] for p in P] + [1.0]
+    for k, (x, y) in enumerate(P):
+        best_y = min(best_y, y)
+        hv += (xs[k + 1] - x) * (1 - best_y)
+    return hv
+
+
+def _igd_eps(A, R):
+    igd = np.mean([min(np.linalg.norm(np.maximum(a - r, 0)) for a in A) for r in R])
+    eps = max(min(max(a - r) for a in A) for r in R)
+    return igd, eps
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory):
+    """orthoglide-cube-biobj, two solvers x 3 runs, archives made from the reference set."""
+    from pkmbench.plugin.registry import get_problem
+
+    prob = get_problem("orthoglide-cube-biobj")
+    ref = prob.pareto_reference()
+    R = np.asarray(ref.points)
+    ideal, nadir = np.asarray(ref.ideal), np.asarray(ref.nadir)
+    span = nadir - ideal
+    idx = np.linspace(0, len(R) - 1, 12).round().astype(int)
+    X = [list(0.5 * (prob.lower + prob.upper))] * len(idx)
+    d = tmp_path_factory.mktemp("mo")
+    recs = []
+    for k, shift in enumerate((0.01, 0.02, 0.05)):
+        A = R[idx] + shift * span
+        recs.append(rec("orthoglide-cube-biobj", "near", k, [[100, 0.5], [1500, 0.03 * (k + 1)]], F=A,
+                        X=X, problem="orthoglide-cube-biobj", budget=2000))
+        B = R[idx[::3]] + 0.2 * span
+        recs.append(rec("orthoglide-cube-biobj", "far", k, [[800, 0.4 + k * 0.01]], F=B, X=X[:len(B)],
+                        problem="orthoglide-cube-biobj", budget=2000))
+    with open(d / "runs.jsonl", "w") as fh:
+        for r in recs:
+            fh.write(json.dumps(r) + "\n")
+    from pkmbench.report.build import write_report
+
+    text = write_report(d, plots=False, html=True, run_ids="all")
+    return d, recs, (ideal, nadir, R), text
+
+
+def _csv(path):
+    with open(path) as fh:
+        return {row["solver"]: row for row in csv.DictReader(fh)}
+
+
+def test_report_tables_hold_the_indicator_values(stored):
+    """The indicators table's medians equal a per-point recomputation (COCO's HV difference in the
+    normalised space, IGD+ and eps+ by their formulas); the ERT table holds the hand-read ERT.
+
+    catches: the table fed by the record's own fun instead of the archive, columns swapped, medians
+    over the wrong runs, unnormalised IGD+/eps, the MO records sent to the single-objective report."""
+    d, recs, (ideal, nadir, R), text = stored
+    norm = lambda F: (np.asarray(F) - ideal) / (nadir - ideal)  # noqa: E731
+    ref_hv = _hv2(norm(R))
+    rows = _csv(d / "indicators.csv")
+    assert set(rows) == {"near", "far"}
+    for solver in ("near", "far"):
+        mine = [r for r in recs if r["solver"] == solver]
+        dhv = sorted(ref_hv - _hv2(norm(r["archive"]["F"])) for r in mine)
+        ie = [_igd_eps(norm(r["archive"]["F"]), norm(R)) for r in mine]
+        row = rows[solver]
+        assert float(row["ΔHV median"]) == pytest.approx(dhv[1], abs=2e-6)
+        assert float(row["ΔHV best"]) == pytest.approx(dhv[0], abs=2e-6)
+        assert float(row["IGD+ median"]) == pytest.approx(sorted(x[0] for x in ie)[1], abs=2e-5)
+        assert float(row["eps+ median"]) == pytest.approx(sorted(x[1] for x in ie)[1], abs=2e-5)
+    ert = _csv(d / "ert.csv")
+    # target 1e-1: near hits at 1500 in all three runs -> 1500; far never -> inf (0/3)
+    assert ert["near"]["ΔHV ≤ 0.1"] == "1.5e+03 (3/3)"
+    assert ert["far"]["ΔHV ≤ 0.1"] == "inf (0/3)"
+    assert ert["far"]["ΔHV ≤ 1"] == "800 (3/3)"
+    fb = _csv(d / "fixed-budget.csv")
+    assert fb["near"]["20 evals"] == "inf [inf, inf]" and fb["near"]["2000 evals"] == "0.06 [0.045, 0.075]"
+    summ = json.loads((d / "biobj-summary.json").read_text())
+    assert summ["instances"]["orthoglide-cube-biobj"]["solvers"]["near"]["runs"] == 3
+    page = (d / "report.html").read_text()
+    assert "Final indicators on orthoglide-cube-biobj" in page and "ERT per target" in page
+    assert not (d / "summary.json").exists()  # no single-objective report of MO runs
+    assert text.startswith("Verdict (multi-objective): near has the best mean rank (1.00)")
