@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -207,3 +208,41 @@ def test_report_tables_hold_the_indicator_values(stored):
     assert "Final indicators on orthoglide-cube-biobj" in page and "ERT per target" in page
     assert not (d / "summary.json").exists()  # no single-objective report of MO runs
     assert text.startswith("Verdict (multi-objective): near has the best mean rank (1.00)")
+
+
+# -------------------------------------------------------------------------- docs/biobj-results.md
+
+def _results_module():
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "biobj_results.py"
+    spec = importlib.util.spec_from_file_location("biobj_results", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["biobj_results"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_biobj_results_page_is_generated_from_its_data(tmp_path):
+    """Every block of docs/biobj-results.md equals what docs/data/biobj/ produces; a number changed
+    in a block, or a number written outside one, fails the check, and --write restores the block.
+
+    catches: a hand-edited result, a stale page after new data, prose quoting an unchecked number."""
+    import shutil
+
+    br = _results_module()
+    assert br.run(br.ROOT) == []
+    root = tmp_path / "repo"
+    shutil.copytree(br.ROOT / "docs" / "data" / "biobj", root / "docs" / "data" / "biobj")
+    text = (br.ROOT / br.PAGE).read_text()
+    m = re.search(r"(<!-- biobj: \S+ ranking -->\n\|[^\n]*\n\|[^\n]*\n\| \S+ \| )(\d+\.\d\d)", text)
+    assert m, "the page has a ranking block"
+    planted = text[:m.start(2)] + f"{float(m.group(2)) + 0.5:.2f}" + text[m.end(2):]
+    (root / "docs" / "biobj-results.md").write_text(planted)
+    problems = br.run(root)
+    assert len(problems) == 1 and "differs from what its data produce" in problems[0]
+    assert br.run(root, write=True) == [] and (root / "docs" / "biobj-results.md").read_text() == text
+    (root / "docs" / "biobj-results.md").write_text(text + "\nThe best solver needs 1234 evaluations.\n")
+    assert any("'1234'" in p for p in br.run(root))

@@ -143,7 +143,8 @@ def design_table(inst: str, F: np.ndarray, X: np.ndarray | None, ref: an.Referen
         F, X = F[inside], X[inside]
     idx = np.unique(np.linspace(0, len(F) - 1, min(n, len(F))).round().astype(int))
     names = list(variables) if len(variables) == X.shape[1] else [f"x{i}" for i in range(X.shape[1])]
-    objs = [f"{o}" + (f" [{u}]" if u else "") for o, u in zip(ref.objectives, ref.units)]
+    # units in parentheses: a wrapped LaTeX header "\\[unit]" reads as the spacing argument of \\
+    objs = [f"{o}" + (f" ({u})" if u else "") for o, u in zip(ref.objectives, ref.units)]
     rows = [[int(k + 1), *map(float, F[i]), *map(float, X[i])] for k, i in enumerate(idx)]
     return Table(f"The front in design terms on {inst}", ["point", *objs, *names], rows,
                  digits=[0] + [4] * len(objs) + [4] * len(names),
