@@ -39,7 +39,7 @@ PAGE = Path("docs") / "biobj-results.md"
 DATA = Path("docs") / "data" / "biobj"
 ALPHA = 0.05
 #: the ERT targets the page reads (a subset of the report's 10^0 ... 10^-5)
-READ_TARGETS = ("0.1", "0.01", "0.001")
+READ_TARGETS = ("0.1", "0.01")
 
 
 # --------------------------------------------------------------------------- extraction
@@ -71,17 +71,20 @@ def extract(name: str, directory: Path, meta: Mapping[str, Any], root: Path = RO
     command = re.sub(r"\s--out\s+\S+", "", cmds[-1]) if cmds else ""
     recs = [json.loads(line) for line in runs.read_text().splitlines() if line.strip()]
     ert_t = [f"{t:g}" for t in s["ert_targets"]]
+    inf = lambda x: "inf" if x is None else x  # noqa: E731 - the report's JSON stores inf as null
     insts: dict[str, Any] = {}
     for inst, e in s["instances"].items():
         solvers = {}
         for lab, v in e["solvers"].items():
-            ert = {ert_t[k]: {"ert": v["ert"][k]["ert"], "successes": v["ert"][k]["successes"],
+            ert = {ert_t[k]: {"ert": inf(v["ert"][k]["ert"]), "successes": v["ert"][k]["successes"],
                               "runs": v["ert"][k]["runs"]} for k in range(len(ert_t))}
-            solvers[lab] = {"runs": v["runs"], "failed": v["failed"],
-                            "hv_diff": v["stats"]["hv_diff"], "igd_plus": v["stats"]["igd_plus"]["median"],
-                            "eps_add": v["stats"]["eps_add"]["median"], "ert": ert}
+            solvers[lab] = {"runs": v["runs"], "failed": v["failed"], "finals": [inf(x) for x in v["hv_diff"]],
+                            "hv_diff": {k: inf(x) for k, x in v["stats"]["hv_diff"].items()},
+                            "igd_plus": inf(v["stats"]["igd_plus"]["median"]),
+                            "eps_add": inf(v["stats"]["eps_add"]["median"]), "ert": ert}
         insts[inst] = {"family": e["family"], "budget": e["budget"],
                        "reference_points": e["reference"]["points"] if e["reference"] else None,
+                       "reference_value": e["reference"]["value"] if e["reference"] else None,
                        "solvers": solvers}
     rk = s["ranking"]
     versions = {"python": manifest.get("python"), **(manifest.get("packages") or {})}
@@ -96,6 +99,14 @@ def extract(name: str, directory: Path, meta: Mapping[str, Any], root: Path = RO
                         "vs_control": [{k: v[k] for k in ("solver", "p_holm")} for v in rk["vs_control"] or []],
                         "weighting": rk["weighting"], "instances": rk["instances"]},
             "ecdf_auc": s["ecdf"]["auc"], "weighting_note": s["ecdf"]["weighting_note"]}
+    import shutil
+
+    figs = [(directory / "biobj-ecdf.png", root / "docs" / "biobj-ecdf.png")]
+    figs += [(directory / i / "attainment.png", root / "docs" / f"biobj-attainment-{i}.png")
+             for i in ("orthoglide-cube-biobj", "delta-cyl-biobj")]
+    for src, dst in figs:  # the page shows copies of the report's figures
+        if src.exists():
+            shutil.copy(src, dst)
     out = root / DATA / f"{name}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(_round(data), indent=1, sort_keys=True) + "\n")
@@ -239,6 +250,15 @@ def view_reading(d: Mapping[str, Any], **_: str) -> str:
         sol = sorted(e["solvers"], key=lambda s: (_num(e["solvers"][s]["hv_diff"]["median"]), s))
         b = sol[0]
         parts = [f"**{inst}**: smallest median ΔHV {b} ({g3(e['solvers'][b]['hv_diff']['median'])})"]
+        # a final archive with a point in the region of interest has ΔHV <= the reference value
+        ref = _num(e["reference_value"])
+        inroi = {s: sum(_num(x) <= ref for x in e["solvers"][s]["finals"]) for s in sol}
+        if not any(inroi.values()):
+            parts.append("No run's final archive has a point in the region of interest (between the "
+                         "ideal and nadir points): each ΔHV there is the reference value plus a distance")
+        else:
+            parts.append("Runs whose final archive has a point in the region of interest: "
+                         + ", ".join(f"{s} {inroi[s]}/{e['solvers'][s]['runs']}" for s in sol))
         for t in READ_TARGETS:
             every = [s for s in sol if e["solvers"][s]["ert"][t]["successes"] == e["solvers"][s]["ert"][t]["runs"]]
             none = [s for s in sol if e["solvers"][s]["ert"][t]["successes"] == 0]

@@ -246,3 +246,25 @@ def test_biobj_results_page_is_generated_from_its_data(tmp_path):
     assert br.run(root, write=True) == [] and (root / "docs" / "biobj-results.md").read_text() == text
     (root / "docs" / "biobj-results.md").write_text(text + "\nThe best solver needs 1234 evaluations.\n")
     assert any("'1234'" in p for p in br.run(root))
+
+
+def test_a_mixed_directory_gets_both_reports(tmp_path):
+    """Single-objective records (the toy of test_plots) and one MO run in one directory: the SO report
+    at the top without the MO run, the MO report in biobj/ with its value.
+
+    catches: a dispatch that drops one kind, or sends MO runs through the SO tables."""
+    from test_plots import three_solvers
+
+    from pkmbench.report.build import write_report
+
+    so = three_solvers()
+    mo_run = rec("orthoglide-cube-biobj", "near", 0, [[5, 0.3]], F=[[1.2, 9.0]], problem="orthoglide-cube-biobj")
+    with open(tmp_path / "runs.jsonl", "w") as fh:
+        for r in so + [mo_run]:
+            fh.write(json.dumps(r) + "\n")
+    text = write_report(tmp_path, plots=False, run_ids="all")
+    top = json.loads((tmp_path / "summary.json").read_text())
+    assert len(top["instances"]) == 1 and "orthoglide-cube-biobj" not in top["instances"]
+    rows = _csv(tmp_path / "biobj" / "indicators.csv")
+    assert list(rows) == ["near"] and rows["near"]["runs"] == "1"
+    assert "Multi-objective runs (biobj/report.md)" in text

@@ -271,8 +271,8 @@ def ecdf_figure(ecdf: Mapping[str, Any], out: Path, styles: Mapping[str, Mapping
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("function evaluations (log scale)")
         ax.set_ylabel("fraction of (instance, target, run)")
-        ax.set_title(f"Runtime ECDF over COCO's bbob-biobj targets (ΔHV ≤ 10^0 … 10^-5, 0, -10^-5 … "
-                     f"-10^-4), {what}", fontsize="small")
+        ax.set_title(f"Runtime ECDF, {what}: COCO's bbob-biobj targets ΔHV ≤ 10^0 … 10^-5, 0, "
+                     f"-10^-5 … -10^-4", fontsize="small")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
         return save(fig, out, "biobj-ecdf", formats=("png", "pdf"))[0]
@@ -430,8 +430,9 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
         suite_items.append(rt)
         text += [rt.to_text(), ""]
     if plots:
-        what = (f"{len(insts)} instances, " + ecdf["weighting_note"]) if multi else insts[0]
-        suite_items.append((ecdf_figure(ecdf, out, styles, what if multi else inst),
+        what = (f"{len(insts)} instances" + (", each family weighted equally" if weighting == "family"
+                                               else "")) if multi else insts[0]
+        suite_items.append((ecdf_figure(ecdf, out, styles, what),
                             "Runtime ECDF over COCO's bbob-biobj indicator-difference targets. "
                             + ecdf["weighting_note"]))
         if multi:
