@@ -205,8 +205,11 @@ def attainment_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]], 
             ax.set_xlim(lo[0], hi[0])
             ax.set_ylim(lo[1], hi[1])
             ax.grid(True, alpha=0.3)
-        for ax in list(axes.flat)[len(labs):]:
+        for k, ax in enumerate(list(axes.flat)[len(labs):], start=len(labs)):
             ax.set_visible(False)
+            above = axes.flat[k - ncol]          # the panel over an empty slot ends its column
+            above.xaxis.set_tick_params(labelbottom=True)
+            above.set_xlabel(_axis(ref, 0))
         for ax in axes[-1]:
             ax.set_xlabel(_axis(ref, 0))
         for ax in axes[:, 0]:
