@@ -250,7 +250,7 @@ def convergence_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]],
         ax.set_yscale("log")
         ax.set_xlabel("function evaluations (log scale)")
         ax.set_ylabel("indicator difference ΔHV")
-        ax.set_title(f"Convergence of COCO's indicator difference on {inst} (median, quartile band; "
+        ax.set_title(f"Convergence of COCO's indicator difference on {inst}\n(median and quartile band; "
                      f"values <= {FLOOR:g} drawn at {FLOOR:g})", fontsize="small")
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
@@ -274,7 +274,7 @@ def ecdf_figure(ecdf: Mapping[str, Any], out: Path, styles: Mapping[str, Mapping
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("function evaluations (log scale)")
         ax.set_ylabel("fraction of (instance, target, run)")
-        ax.set_title(f"Runtime ECDF, {what}: COCO's bbob-biobj targets ΔHV ≤ 10^0 … 10^-5, 0, "
+        ax.set_title(f"Runtime ECDF, {what}\nCOCO's bbob-biobj targets ΔHV ≤ 10^0 … 10^-5, 0, "
                      f"-10^-5 … -10^-4", fontsize="small")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
