@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any, ClassVar
 
 import numpy as np
@@ -11,6 +12,25 @@ from pkmbench import Param, Solver
 from .multistart import evaluate
 
 __all__ = ["PycmaAL"]
+
+
+@functools.lru_cache(maxsize=None)
+def _quiet_lagrangian(cma: Any) -> type:
+    """pycma's ``AugmentedLagrangian`` with its file loggers off from the start.
+
+    ``ConstrainedFitnessAL(logging=False)`` only stops the writing: the Lagrangian it builds
+    lazily creates its loggers in its constructor (``logging = 1``), and each creates the
+    folder ``outcmaes/`` in the working directory (cma 4.6). This subclass sets
+    ``logging = 0`` before the loggers would be made, so none is; the numbers are the same
+    (``logging`` only gates the loggers).
+    """
+
+    class QuietAugmentedLagrangian(cma.constraints_handler.AugmentedLagrangian):
+        def _init_(self) -> None:
+            self.logging = 0
+            super()._init_()
+
+    return QuietAugmentedLagrangian
 
 
 class PycmaAL(Solver):
@@ -98,7 +118,9 @@ class PycmaAL(Solver):
             if o["popsize"]:
                 opts["popsize"] = o["popsize"]
             es = cma.CMAEvolutionStrategy(rng.uniform(0.0, 1.0, d), o["sigma0"], opts)
-            cfun = cma.ConstrainedFitnessAL(fun, cons, find_feasible_first=True, logging=False)  # no outcmaes/ files
+            cfun = cma.ConstrainedFitnessAL(fun, cons, find_feasible_first=True, logging=False)
+            cfun.initialize(d)
+            cfun._al = _quiet_lagrangian(cma)(d)  # what cfun.al would build, without an outcmaes/ folder
             while not es.stop():
                 U = np.array(es.ask())
                 cache.clear()

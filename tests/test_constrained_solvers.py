@@ -319,3 +319,16 @@ def test_scipy_local_solvers_run_on_one_blas_thread():
     with threadpool_limits(limits=2):  # as an unlimited library would be
         _run(ScipySLSQP(starts=1), Spy(), 30)
     assert seen and set(seen) == {1}
+
+
+def test_pycma_writes_no_files(tmp_path, monkeypatch):
+    """A pycma-al run leaves its working directory as it found it (review finding I).
+
+    Fails on the code before the fix: ``ConstrainedFitnessAL(logging=False)`` still let pycma's
+    ``AugmentedLagrangian`` build its loggers, which create an empty ``outcmaes/`` folder in the
+    working directory. catches: any pycma logger (CMA-ES's or the Lagrangian's) left on.
+    """
+    monkeypatch.chdir(tmp_path)
+    cp = _run(PycmaAL(), HalfPlane(), 120)
+    assert cp.nfev == 120 and np.isfinite(cp.fun)  # the Lagrangian was used: a feasible design found
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
