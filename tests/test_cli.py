@@ -357,3 +357,27 @@ def test_each_error_kind_has_its_own_exit_status(capsys, monkeypatch):
         code, _, errout = invoke(capsys, "run", "--problem", "crc-eai", "--solvers", "scipy-de")
         assert code == status, err
         assert errout.strip() == f"pkmbench: error: {err}"
+
+
+def test_a_bug_in_the_report_code_is_a_traceback_and_exit_70_not_a_write_error(toy, tmp_path, capsys,
+                                                                                 monkeypatch):
+    """A ZeroDivisionError in the report code is a bug: its traceback, then one line saying the
+    stored runs are kept, and exit status 70 (not 3, "could not write", nor 1, "runs failed").
+
+    Fails on the code before the fix (review finding D): `_writing` turned any exception into
+    "could not write the report", exit 3. catches: a bug hidden as a disk problem, the runs lost."""
+    import pkmbench.report.build as build
+
+    def broken(**kw):
+        return 1 / 0
+
+    monkeypatch.setattr(build, "write_report", broken)
+    out = tmp_path / "res"
+    code, _, err = invoke(capsys, *TOY_RUN, "--seeds", "2", "--budget", "20", "--jobs", "0",
+                          "--out", str(out))
+    assert code == 70, err
+    assert "Traceback (most recent call last)" in err and "ZeroDivisionError: division by zero" in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("pkmbench: error: internal error (a bug in pkmbench) while writing the report")
+    assert "the stored runs are kept" in last and "could not write" not in err
+    assert len(_lines(out)) == 2 and all(r["status"] == "ok" for r in _lines(out))

@@ -159,13 +159,27 @@ def _seconds(ctx: Any, param: Any, text: str | None) -> float | None:
         raise ConfigError(f"--timeout {text!r} is not accepted; expected a number of seconds > 0") from None
 
 
+#: exit status of a bug in pkmbench's own report or export code (sysexits' EX_SOFTWARE):
+#: not 1 ("some runs failed"), not 3 ("could not write": the disk, the store)
+INTERNAL_ERROR_STATUS = 70
+
+
+class _InternalError(PkmbenchError):
+    """An exception of pkmbench's report or export code that is not a write error: a bug."""
+
+    exit_status = INTERNAL_ERROR_STATUS
+
+
 @contextmanager
 def _writing(what: str, where: Any) -> Iterator[None]:
     """Turn a failed write of the report or an export into one line and exit status 3.
 
-    A `PkmbenchError` (bad input: exit 2) passes through; an `OSError` (full disk, read-only,
-    a name too long) and any other exception of the report's code become a `StoreError`:
-    the report could not be written, the stored runs are untouched (exit 1 stays "runs failed").
+    A `PkmbenchError` passes through with its own status (bad input 2, the store's
+    `StoreError` 3); an `OSError` (full disk, read-only, a name too long) becomes a
+    `StoreError`: the report could not be written, the stored runs are untouched. Any other
+    exception is a bug of the report's code, not a write error: its traceback is printed and
+    it exits with `INTERNAL_ERROR_STATUS` (70), the last line saying that the stored runs are
+    kept (exit 1 stays "runs failed").
     """
     try:
         yield
@@ -177,8 +191,13 @@ def _writing(what: str, where: Any) -> Iterator[None]:
         raise StoreError(f"could not write {what} in {where}{name}: {reason}; the stored runs are "
                          "kept (pkmbench report DIR writes it again)") from None
     except Exception as e:
+        import traceback
+
+        traceback.print_exc()
         text = " ".join(f"{type(e).__name__}: {e}".split())[:300]
-        raise StoreError(f"could not write {what} in {where}: {text}; the stored runs are kept") from None
+        raise _InternalError(f"internal error (a bug in pkmbench) while writing {what} in {where}: "
+                             f"{text}; the stored runs are kept (pkmbench report DIR writes it again "
+                             "once fixed); please report it") from None
 
 
 def _budget(text: str | None) -> int | str | None:
@@ -327,7 +346,9 @@ def run(**kw: Any) -> None:
 
     Exit status: 0 when every planned run is ok, 1 when some failed (the report is
     written all the same), 2 for bad input (before anything is written), 3 when the runs
-    or the report could not be written (one line saying what is stored), 4 when a Dask cluster
+    or the report could not be written (an OSError or the store's error: one line saying what
+    is stored), 70 for a bug in pkmbench's report code (any other exception while writing the
+    report: its traceback, then one line saying that the stored runs are kept), 4 when a Dask cluster
     has had no worker for ``no_worker_wait`` seconds (stored runs are kept; the same command
     resumes), 130 when interrupted by SIGINT (Ctrl-C) or SIGTERM, in any phase (start-up, runs,
     report): the last line says how many runs are stored, the runs' processes are gone, and the
@@ -385,7 +406,11 @@ def eval_cmd(problem: str, param: tuple[str, ...], as_json: bool, x: tuple[str, 
 @click.option("--plots/--no-plots", default=True)
 def report(directory: str, target: float | None, everything: bool, html: bool, latex_doc: bool,
            plots: bool) -> None:
-    """Re-render every table and plot of a results directory (runs nothing)."""
+    """Re-render every table and plot of a results directory (runs nothing).
+
+    Exit status 3 when a file could not be written (one line), 70 for a bug in the report
+    code (its traceback, then one line); the stored runs are never touched.
+    """
     from ..report.build import write_report
 
     if not Path(directory).is_dir():
