@@ -196,6 +196,10 @@ BAD = [
     # catches: --timeout parsed by click's type=float (its 4-line usage error for a non-number)
     (["run", "--problem", "crc-eai", "--solvers", "paper-pso", "--timeout", "abc"],
      "--timeout 'abc' is not accepted; expected a number of seconds > 0"),
+    # review finding G; fails on the code before the fix (click's type=int: its 4-line usage error)
+    (["check", "paper-nms", "--budget", "abc"],
+     "--budget 'abc' is not accepted; expected an integer >= 8 (evaluations per solver run"),
+    (["check", "paper-nms", "--budget", "1.5"], "--budget '1.5' is not accepted; expected an integer >= 8"),
 ]
 
 

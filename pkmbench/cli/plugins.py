@@ -2,14 +2,35 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import click
+
+from ..errors import ConfigError
 
 __all__ = ["check_cmd", "new_plugin_cmd"]
 
 
+def _check_budget(ctx: Any, param: Any, text: str | None) -> int | None:
+    """``--budget`` of ``check`` in one line (`ConfigError`, exit 2), not click's four-line
+    usage error, as the run command's options."""
+    if text is None:
+        return None
+    from ..testing._core import SMALL_BUDGET
+
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        value = None
+    if value is None or value < SMALL_BUDGET + 1:
+        raise ConfigError(f"--budget {text!r} is not accepted; expected an integer >= {SMALL_BUDGET + 1} "
+                          "(evaluations per solver run on the toy problems), e.g. --budget 150")
+    return value
+
+
 @click.command("check")
 @click.argument("name")
-@click.option("--budget", default=None, type=int,
+@click.option("--budget", default=None, callback=_check_budget, metavar="N",
               help="Evaluations per solver run on the toy problems (default 150).")
 def check_cmd(name: str, budget: int | None) -> None:
     """Run the conformance checks on the installed problem or solver NAME.
