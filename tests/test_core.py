@@ -326,3 +326,73 @@ def test_contract_checks_of_the_fast_path_refuse_and_repair_as_the_slow_path():
     p.script = lambda X: (mixed[0].copy(), mixed[1].copy())
     ev = p.evaluate(X)
     assert ev.f.tolist() == mixed[0].tolist() and ev.violation.tolist() == mixed[1].tolist()
+
+
+def test_one_fast_path_accepts_exactly_what_the_full_checks_accept_unchanged(monkeypatch):
+    """Through both routes of the contract's fast path (`evaluate`'s hot path and `_checked`, the
+    route of out-of-box and constrained calls), each scripted output gives the same outcome as the
+    full checks alone (`_fast_valid` switched off): the same arrays bit for bit, or the same
+    breach; an output accepted as is comes back as the plugin's own arrays (no copy on the hot path).
+
+    Fails on the code before the fix (review finding J): the check was written twice, with no
+    one helper (`_fast_valid`) to switch off. catches: a fast path that accepts what the full
+    checks repair or refuse (NaN credited, -inf, inf at violation 0, a float32 or (n, 1) output
+    taken as is), one route checking differently from the other.
+    """
+    from pkmbench.errors import ContractError
+    from pkmbench.plugin import problem as problem_mod
+
+    p = _Scripted()
+    n = 30
+    X = np.tile([0.5, 0.5], (n, 1))
+    z, inf = np.zeros(n), np.full(n, np.inf)
+
+    def put(base, i, value):
+        a = np.array(base, dtype=float)
+        a[i] = value
+        return a
+
+    mixed_f, mixed_v = np.where(np.arange(n) % 3 == 0, np.inf, 2.0), np.where(np.arange(n) % 3 == 0, 0.5, 0.0)
+    cases = {  # name: (f, violation, accepted as is)
+        "feasible": (np.arange(n, dtype=float), z, True),
+        "mixed": (mixed_f, mixed_v, True),
+        "all infeasible": (inf, np.ones(n), True),
+        "-0.0 violation": (np.ones(n), put(z, 3, -0.0), True),
+        "1e308 each": (np.full(n, 1e308), z, True),
+        "NaN f": (put(z, 4, np.nan), z, False),
+        "NaN violation": (z, put(z, 4, np.nan), False),
+        "NaN f, infeasible": (put(mixed_f, 1, np.nan), mixed_v, False),
+        "-inf f": (put(z, 2, -np.inf), z, False),
+        "inf at violation 0": (put(z, 7, np.inf), z, False),
+        "finite where infeasible": (put(inf, 3, 1.0), np.ones(n), False),
+        "negative violation": (z, put(z, 5, -1e-300), False),
+        "infinite violation": (inf, put(np.ones(n), 5, np.inf), False),
+        "float32": (np.ones(n, dtype=np.float32), z, False),
+        "column violation": (np.ones(n), z[:, None], False),
+    }
+
+    def outcome(call):
+        try:
+            f, v = call()
+        except ContractError as e:
+            return ("breach", str(e))
+        return ("ok", np.asarray(f).tobytes(), np.asarray(v).tobytes())
+
+    def routes(f, v):
+        p.script = lambda X: (f.copy(), v.copy())
+        hot = outcome(lambda: (lambda ev: (ev.f, ev.violation))(p.evaluate(X)))
+        return hot, outcome(lambda: p._checked(X))
+
+    for name, (f, v, as_is) in cases.items():
+        with monkeypatch.context() as m:
+            m.setattr(problem_mod, "_fast_valid", lambda out, n: False)
+            full = routes(f, v)  # the full checks alone, through both routes
+        assert full[0] == full[1], name
+        assert routes(f, v) == full, name
+        if as_is:  # the fast path took it: the plugin's arrays themselves
+            fo, vo = f.copy(), v.copy()
+            p.script = lambda X: (fo, vo)
+            ev = p.evaluate(X)
+            assert ev.f is fo and ev.violation is vo and p._checked(X)[0] is fo, name
+        else:
+            assert not problem_mod._fast_valid((f, v), n), name

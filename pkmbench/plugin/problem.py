@@ -166,6 +166,29 @@ _new = object.__new__
 _TILE_MAX = 1 << 12  # 4,096 cells: at most 64 KiB of tiled bounds kept with the problem
 
 
+def _fast_valid(out: Any, n: int) -> bool:
+    """Whether ``_evaluate``'s ``out`` for ``n`` designs meets the contract as it is, in a few
+    reductions: the one fast path of `Problem.evaluate` and `Problem._checked_output`.
+
+    True only for a tuple of two float64 arrays of shape ``(n,)`` with the violation finite and
+    ``>= 0``, f never -inf or NaN, and f = +inf exactly where the violation is > 0. False sends
+    ``out`` through the full checks, which coerce it (lists, a column (n, 1)), credit NaN as
+    infeasible, or raise the breach; so any True here must equal what they would accept as is.
+    """
+    if type(out) is not tuple or len(out) != 2:
+        return False
+    f, v = out
+    if not (type(f) is np.ndarray and type(v) is np.ndarray and f.dtype is _FLOAT and v.dtype is _FLOAT
+            and f.shape == (n,) and v.shape == (n,)):
+        return False
+    if not _cnz(v):  # every design feasible (NaN is nonzero): is every f finite?
+        return _cnz(_isfinite_a(f)) == n
+    # violation >= 0 (NaN fails min >= 0) and finite, f neither -inf nor NaN (a NaN minimum fails),
+    # and f = +inf exactly where infeasible
+    return bool(_min(v) >= 0.0 and _max(v) < np.inf and _min(f) > -np.inf
+                and not _cnz((f == np.inf) != (v > 0.0)))
+
+
 def _evaluation(f: np.ndarray, v: np.ndarray) -> Evaluation:
     """``Evaluation(f, v)`` without the frozen dataclass's per-field ``object.__setattr__`` (the
     hot path builds one per call; ``G`` and ``values`` keep their class defaults, None)."""
@@ -363,19 +386,9 @@ class Problem:
             inner = X.copy()  # a copy: the plugin may not alter the caller's array
             if self.n_obj == 1 and not (constraints or pointwise):
                 out = self._evaluate(inner)
-                if type(out) is tuple and len(out) == 2:  # fast path: float arrays of shape (n,)
-                    f, v = out
-                    if (type(f) is np.ndarray and type(v) is np.ndarray and f.dtype is _FLOAT
-                            and v.dtype is _FLOAT and f.shape == (n,) and v.shape == (n,)):
-                        if not _cnz(v):  # every design feasible (NaN is nonzero): is every f finite?
-                            if _cnz(_isfinite_a(f)) == n:
-                                return _evaluation(f, v)  # the arrays are the caller's (the contract)
-                        # violation >= 0 (NaN fails min >= 0) and finite, f neither -inf nor NaN, and
-                        # f = +inf exactly where infeasible
-                        elif (_min(v) >= 0.0 and _max(v) < np.inf and _min(f) > -np.inf
-                              and not _cnz((f == np.inf) != (v > 0.0))):
-                            return _evaluation(f, v)
-                f, v = self._checked_output(out, n)
+                if _fast_valid(out, n):  # the arrays are the caller's from here on (the contract)
+                    return _evaluation(out[0], out[1])
+                f, v = self._checked_output(out, n, fast=False)
                 return _evaluation(f, v)
             f, v = self._checked(inner)
             if not (constraints or pointwise):
@@ -434,22 +447,13 @@ class Problem:
         """Call ``_evaluate`` and check its output (see the class docstring)."""
         return self._checked_output(self._evaluate(X), len(X))
 
-    def _checked_output(self, out: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Check what ``_evaluate`` returned for ``n`` designs (see the class docstring)."""
+    def _checked_output(self, out: Any, n: int, fast: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Check what ``_evaluate`` returned for ``n`` designs (see the class docstring);
+        ``fast=False``: the caller has already tried `_fast_valid` on it."""
         if self.n_obj > 1:
             return self._checked_multi(out, n)
-        if type(out) is tuple and len(out) == 2:  # fast path: float arrays of shape (n,), few reductions
-            f, v = out
-            if (type(f) is np.ndarray and type(v) is np.ndarray and f.dtype == _FLOAT and v.dtype == _FLOAT
-                    and f.shape == v.shape == (n,)):
-                # violation finite and >= 0 (NaN fails min >= 0), f neither -inf nor NaN
-                vmax = _max(v)
-                if _min(v) >= 0.0 and vmax < np.inf and _min(f) > -np.inf:
-                    if vmax == 0.0:  # every design feasible (a population near an optimum): f finite?
-                        if _max(f) < np.inf:
-                            return f, v  # the arrays are the caller's from here on (the contract)
-                    elif ((f == np.inf) == (v > 0.0)).all():  # f = +inf exactly where infeasible
-                        return f, v
+        if fast and _fast_valid(out, n):  # the arrays are the caller's from here on (the contract)
+            return out[0], out[1]
         if not (isinstance(out, tuple) and len(out) == 2):
             raise self._breach(f"_evaluate must return a tuple (f, violation), got "
                                f"{type(out).__name__}")
