@@ -3,6 +3,7 @@ numba or Python, and 0.2's records are never reused as if nothing had changed.""
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import json
 import sys
@@ -56,8 +57,7 @@ def _fresh_process_state():
     importlib.invalidate_caches()
     pkmbench.problems.reset()
     pkmbench.solvers.reset()
-    versions._VERSIONS.clear()
-    versions.source_hash.cache_clear()
+    versions.clear_caches()
 
 
 @pytest.fixture
@@ -190,3 +190,111 @@ def test_the_source_hash_is_of_the_files_not_of_where_they_are(tmp_path, monkeyp
     assert ha == hb and len(ha) == 16
     (b / "editplug" / "sub" / "model.py").write_text("K = 2\n")
     assert hash_in(b) != ha
+
+
+def _digest(root: Path, rels: list[str]) -> str:
+    """The documented source hash, written out: SHA-256 over the files sorted by their path
+    relative to ``root``, each as that path, a NUL, its bytes, a NUL; first 16 hex digits."""
+    h = hashlib.sha256()
+    for rel in sorted(rels):
+        h.update(rel.encode() + b"\0" + (root / rel).read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def test_the_core_is_keyed_by_its_own_files_unless_installed_from_fixed_files(monkeypatch):
+    """In an editable install only pkmbench's version (0.3.0.dev0) was keyed, so an edit of the
+    core's counting or evaluation code reused stale runs. Fails on the code before the fix
+    (review finding C: no ``pkmbench_source`` key).
+
+    catches: the core's files not hashed in an editable, local or RECORD-less install, hashed
+    under a wheel install (every upgrade-free run made stale by nothing), a stored run of other
+    core code reused, a hash of some of the core's files only."""
+    from pkmbench.run.reuse import _decision, _version_diff
+
+    root = Path(pkmbench.__file__).parent
+    rels = [p.relative_to(root).as_posix() for p in root.rglob("*.py")
+            if "__pycache__" not in p.parts and not any(q.startswith(".") for q in p.relative_to(root).parts)]
+    assert "run/counting.py" in rels and "plugin/problem.py" in rels
+    for fixed in (False, True):
+        versions.clear_caches()
+        monkeypatch.setattr(versions, "_installed_from_fixed_files", lambda name: fixed)
+        now = versions.current_versions("crc-eai", "scipy-de")
+        monkeypatch.undo()
+        versions.clear_caches()
+        if fixed:
+            assert "pkmbench_source" not in now
+        else:
+            assert now["pkmbench_source"] == _digest(root, rels)
+            old = dict(now, pkmbench_source="0" * 16)  # a run made by other core code, same version
+            rec = {"problem": "crc-eai", "solver": "scipy-de", "status": "ok", "versions": old}
+            monkeypatch.setattr(versions, "_installed_from_fixed_files", lambda name: fixed)
+            assert _decision(rec, False, False) == "stale"
+            assert _decision(dict(rec, versions=now), False, False) == "reuse"
+            monkeypatch.undo()
+            versions.clear_caches()
+            assert _version_diff(old, now) == f"pkmbench_source {'0' * 16} -> {now['pkmbench_source']}"
+
+
+MULTI = {  # a plugin package with several plugins, a shared private module and cross-imports
+    "__init__.py": "",
+    "_shared.py": "K = 1\n",
+    "a/__init__.py": "from .problem import A\n",
+    "a/problem.py": "from .._shared import K\n\n\nclass A:\n    k = K\n",
+    "a/deep/__init__.py": "",
+    "a/deep/x.py": "X = 1\n",
+    "b/__init__.py": "",
+    "b/problem.py": "import numpy as np\nfrom multiplug.c.model import M\n",  # absolute import of c
+    "c/__init__.py": "",
+    "c/model.py": "M = 1\n",
+    "d/__init__.py": "",
+    "d/problem.py": "from .. import (\n    _shared,\n    c,\n)\n",  # relative, over several lines
+}
+
+
+def test_a_plugin_is_keyed_by_its_own_subpackage_the_shared_modules_and_what_it_imports(tmp_path,
+                                                                                        monkeypatch):
+    """The hash of a plugin covers the top-level package's own modules, its subpackage and the
+    subpackages it imports; an edit elsewhere leaves its stored runs reusable. Fails on the code
+    before the fix (review finding C: one hash of the whole top-level package, so editing
+    hexapod/ made crc-eai's runs stale).
+
+    catches: a hash of the whole package, one that misses the shared private modules, a
+    nested folder of the plugin's subpackage, or a subpackage imported absolutely or relatively."""
+    for rel, text in MULTI.items():
+        (tmp_path / "multiplug" / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / "multiplug" / rel).write_text(text)
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+    def keys():
+        versions.clear_caches()
+        return {p: versions._source_key("multiplug==?", f"multiplug.{p}.problem") for p in "abd"}
+
+    first = keys()
+    shared = ["__init__.py", "_shared.py"]
+    assert first["a"] == _digest(tmp_path / "multiplug", shared + [r for r in MULTI if r.startswith("a/")])
+    assert first["b"] == _digest(tmp_path / "multiplug", shared + [r for r in MULTI if r[0] in "bc"])
+    assert first["d"] == _digest(tmp_path / "multiplug", shared + [r for r in MULTI if r[0] in "dc"])
+
+    def edit(rel):
+        with open(tmp_path / "multiplug" / rel, "a") as fh:
+            fh.write("# edited\n")
+        return keys()
+
+    steps = [("b/problem.py", "b"), ("c/model.py", "bd"), ("a/deep/x.py", "a"), ("_shared.py", "abd")]
+    before = first
+    for rel, changed in steps:
+        after = edit(rel)
+        assert {p for p in "abd" if after[p] != before[p]} == set(changed), rel
+        before = after
+    versions.clear_caches()
+
+
+def test_the_builtin_problems_are_keyed_each_by_its_own_subpackage():
+    """catches: crc-eai's key covering hexapod/ (an edit of hexapod made crc-eai's runs stale),
+    or missing the shared compiled-kernel loader _kernels.py or its own kernel.py."""
+    versions.clear_caches()
+    root, files = versions.plugin_files("pkmbench_problems.crc_eai.problem")
+    rels = {f.relative_to(root).as_posix() for f in files}
+    assert {"_kernels.py", "_sym3.py", "crc_eai/kernel.py", "crc_eai/problem.py"} <= rels
+    assert {r.split("/")[0] for r in rels if "/" in r} == {"crc_eai"}
+    assert versions.plugin_files("pkmbench_problems.crc_eai.biobj")[1] == files  # one unit

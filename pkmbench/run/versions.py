@@ -3,9 +3,10 @@
 The rule (docs/results-format.md, "When a stored run is reused"): the versions of
 pkmbench, of the problem's and of the solver's distributions, of the numerical stack
 (`STACK`: numpy, scipy, numba, llvmlite) and of the solver's own backends, the Python
-version, and, for a plugin whose code can change under an unchanged version (an editable
-or local-directory install, a distribution not installed by an installer, a module that
-is only on ``sys.path``), a hash of its package's ``.py`` files.
+version, and, for code that can change under an unchanged version (an editable or
+local-directory install, a distribution not installed by an installer, a module that is
+only on ``sys.path``), a hash of its ``.py`` files: of the whole ``pkmbench`` package for
+the core (``pkmbench_source``), of the plugin's own unit (`plugin_files`) for a plugin.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ import importlib.util
 import json
 import os
 import platform
+import re
 from pathlib import Path
 from typing import Any
 
 from .._version import __version__
 from ..plugin.registry import problems, solvers
 
-__all__ = ["current_versions", "source_hash", "STACK"]
+__all__ = ["current_versions", "source_hash", "plugin_files", "STACK"]
 
 #: the libraries whose versions every run's key holds, whether the plugins use them or not:
 #: numpy (every problem), scipy (linear algebra and the SciPy solvers), numba and llvmlite
@@ -67,6 +69,7 @@ def _stack_version(module: str) -> str | None:
         return None
 
 
+@functools.lru_cache(maxsize=None)
 def _installed_from_fixed_files(dist_name: str) -> bool:
     """Whether the distribution was installed by an installer from a wheel or an archive, so
     that its code changes only with a reinstall, hence (normally) with its version.
@@ -100,15 +103,25 @@ def _package_files(top: str) -> tuple[Path, list[Path]] | None:
         return None
     if spec.submodule_search_locations:  # a package: every .py file beneath it
         roots = [Path(p) for p in spec.submodule_search_locations]
-        files = []
-        for root in roots:
-            for dirpath, dirnames, filenames in os.walk(root):
-                dirnames[:] = sorted(d for d in dirnames if d != "__pycache__" and not d.startswith("."))
-                files += [Path(dirpath) / f for f in filenames if f.endswith(".py")]
+        files = [f for root in roots for f in _walk_py(root)]
         return (roots[0] if len(roots) == 1 else Path("/")), files
     if spec.origin and spec.origin.endswith(".py"):
         return Path(spec.origin).parent, [Path(spec.origin)]
     return None
+
+
+def _digest(root: Path, files: list[Path]) -> str:
+    """SHA-256 (first 16 hex digits) of ``files``, each as its path relative to ``root``, a NUL,
+    its bytes, a NUL, in sorted order of those paths."""
+    h = hashlib.sha256()
+    for f in sorted(files, key=lambda p: str(p.relative_to(root)) if p.is_relative_to(root) else str(p)):
+        rel = str(f.relative_to(root)) if f.is_relative_to(root) else str(f)
+        try:
+            data = f.read_bytes()
+        except OSError:
+            data = b"<unreadable>"
+        h.update(rel.encode() + b"\0" + data + b"\0")
+    return h.hexdigest()[:16]
 
 
 @functools.lru_cache(maxsize=None)
@@ -122,24 +135,120 @@ def source_hash(top: str) -> str | None:
     found = _package_files(top)
     if found is None:
         return None
-    root, files = found
-    h = hashlib.sha256()
-    for f in sorted(files, key=lambda p: str(p.relative_to(root)) if p.is_relative_to(root) else str(p)):
-        rel = str(f.relative_to(root)) if f.is_relative_to(root) else str(f)
-        try:
-            data = f.read_bytes()
-        except OSError:
-            data = b"<unreadable>"
-        h.update(rel.encode() + b"\0" + data + b"\0")
-    return h.hexdigest()[:16]
+    return _digest(*found)
+
+
+def _walk_py(root: Path) -> list[Path]:
+    files = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__" and not d.startswith("."))
+        files += [Path(dirpath) / f for f in filenames if f.endswith(".py")]
+    return files
+
+
+_FROM = re.compile(r"^[ \t]*from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*)", re.M)
+_IMPORT = re.compile(r"^[ \t]*import[ \t]+([^\n#;]*)", re.M)
+
+
+def _imported_subpackages(path: Path, package: list[str], top: str) -> set[str]:
+    """The first-level subpackages of ``top`` that the file ``path`` (a module of the package
+    ``package``) imports, relatively or absolutely, read from its import statements (a
+    conservative text scan: an import written in a string counts too)."""
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return set()
+    targets: list[list[str]] = []
+    for dots, mod, names in _FROM.findall(text):
+        if dots:
+            base = package[:len(package) - (len(dots) - 1)] if len(dots) - 1 <= len(package) else []
+        else:
+            base = []
+        parts = base + [m for m in mod.split(".") if m]
+        names_list = [n.split()[0] for n in names.strip("() \t").replace("\n", " ").split(",") if n.split()]
+        targets += [parts + [n] for n in names_list] if len(parts) == 1 else [parts]
+    for mods in _IMPORT.findall(text):
+        targets += [m.split()[0].split(".") for m in mods.split(",") if m.split()]
+    return {t[1] for t in targets if len(t) >= 2 and t[0] == top}
+
+
+@functools.lru_cache(maxsize=None)
+def _plugin_unit(top: str, sub: str | None) -> tuple[Path, tuple[Path, ...]] | None:
+    """The root and the files of a plugin's unit: see `plugin_files` (cached per process)."""
+    try:
+        spec = importlib.util.find_spec(top)
+    except (ImportError, ValueError):
+        return None
+    if spec is None:
+        return None
+    locations = list(spec.submodule_search_locations or ())
+    if len(locations) != 1:  # a single module, or a namespace package over several folders: all of it
+        found = _package_files(top)
+        return None if found is None else (found[0], tuple(found[1]))
+    root = Path(locations[0])
+    subs = {d.name for d in root.iterdir() if d.is_dir() and d.name != "__pycache__"
+            and not d.name.startswith(".")}  # a folder without __init__.py may be imported too
+    files = {root / f.name: [top] for f in root.iterdir() if f.is_file() and f.name.endswith(".py")}
+    todo = [sub] if sub in subs else []
+    taken: set[str] = set()
+    while True:
+        for name in todo:
+            if name not in taken:
+                taken.add(name)
+                for f in _walk_py(root / name):
+                    files[f] = [top, *f.parent.relative_to(root).parts]
+        todo = sorted({s for f, pkg in files.items() for s in _imported_subpackages(f, pkg, top)}
+                      & subs - taken)
+        if not todo:
+            break
+    return root, tuple(files)
+
+
+def plugin_files(module: str) -> tuple[Path, list[Path]] | None:
+    """The root and the ``.py`` files whose hash keys a plugin defined in ``module``.
+
+    A plugin in a single module (``top.py``) or a namespace package: all its files. A plugin
+    in a package ``top``: the modules directly in ``top/`` (``__init__.py``, shared helpers
+    such as ``_kernels.py``; in a flat package such as ``pkmbench_solvers`` every module),
+    every ``.py`` file below the first-level subpackage the plugin lives in (``top/crc_eai/``
+    for ``top.crc_eai.problem``), and, repeatedly, every other first-level subpackage that a
+    file taken imports (relatively or absolutely, by an import statement). Other subpackages
+    are left out: editing ``hexapod/`` does not make crc-eai's runs stale. None when no
+    ``.py`` source is found.
+    """
+    parts = module.split(".")
+    found = _plugin_unit(parts[0], parts[1] if len(parts) > 1 else None)
+    return None if found is None else (found[0], list(found[1]))
+
+
+@functools.lru_cache(maxsize=None)
+def plugin_source_hash(module: str) -> str | None:
+    """The hash (as `source_hash`) of `plugin_files` of ``module``; cached per process."""
+    found = plugin_files(module)
+    return None if found is None else _digest(*found)
 
 
 def _source_key(dist: str, module: str) -> str | None:
     """The plugin's source hash when its version alone does not pin its code, else None."""
     name = dist.split("==", 1)[0]
     if dist.endswith("==?") or not _installed_from_fixed_files(name):
-        return source_hash(module.split(".", 1)[0])
+        return plugin_source_hash(module)
     return None
+
+
+@functools.lru_cache(maxsize=None)
+def _core_source() -> str | None:
+    """The hash of pkmbench's own ``.py`` files when its version does not pin them (an
+    editable or local-directory install, no ``RECORD``, a checkout on ``sys.path``), else
+    None; computed once per process."""
+    return None if _installed_from_fixed_files("pkmbench") else source_hash("pkmbench")
+
+
+def clear_caches() -> None:
+    """Forget every cached version and hash (what a new process starts from; for tests)."""
+    _VERSIONS.clear()
+    for f in (source_hash, plugin_source_hash, _plugin_unit, _core_source, _installed_from_fixed_files):
+        getattr(f, "cache_clear", lambda: None)()  # (a test may have put a plain function in its place)
 
 
 def current_versions(problem: str, solver: str) -> dict[str, Any]:
@@ -168,6 +277,9 @@ def _versions(problem: str, solver: str) -> dict[str, Any]:
     sdist = solvers.dists.get(solver) or _dist_of_module(scls.__module__)
     out: dict[str, Any] = {"pkmbench": __version__, "python": platform.python_version(),
                            "problem": pdist, "solver": sdist, "backends": backends}
+    core = _core_source()
+    if core is not None:
+        out["pkmbench_source"] = core
     psrc, ssrc = _source_key(pdist, pcls.__module__), _source_key(sdist, scls.__module__)
     if psrc is not None:
         out["problem_source"] = psrc
