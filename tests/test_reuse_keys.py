@@ -248,6 +248,7 @@ MULTI = {  # a plugin package with several plugins, a shared private module and 
     "c/model.py": "M = 1\n",
     "d/__init__.py": "",
     "d/problem.py": "from .. import (\n    _shared,\n    c,\n)\n",  # relative, over several lines
+    "a/reference.json": "{}\n",  # package data its code may load (a stored reference set)
 }
 
 
@@ -259,7 +260,8 @@ def test_a_plugin_is_keyed_by_its_own_subpackage_the_shared_modules_and_what_it_
     hexapod/ made crc-eai's runs stale).
 
     catches: a hash of the whole package, one that misses the shared private modules, a
-    nested folder of the plugin's subpackage, or a subpackage imported absolutely or relatively."""
+    nested folder of the plugin's subpackage, a subpackage imported absolutely or relatively, or
+    the subpackage's data files (a rebuilt reference set under an unchanged version and code)."""
     for rel, text in MULTI.items():
         (tmp_path / "multiplug" / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / "multiplug" / rel).write_text(text)
@@ -280,7 +282,8 @@ def test_a_plugin_is_keyed_by_its_own_subpackage_the_shared_modules_and_what_it_
             fh.write("# edited\n")
         return keys()
 
-    steps = [("b/problem.py", "b"), ("c/model.py", "bd"), ("a/deep/x.py", "a"), ("_shared.py", "abd")]
+    steps = [("b/problem.py", "b"), ("c/model.py", "bd"), ("a/deep/x.py", "a"), ("_shared.py", "abd"),
+             ("a/reference.json", "a")]
     before = first
     for rel, changed in steps:
         after = edit(rel)
@@ -297,4 +300,5 @@ def test_the_builtin_problems_are_keyed_each_by_its_own_subpackage():
     rels = {f.relative_to(root).as_posix() for f in files}
     assert {"_kernels.py", "_sym3.py", "crc_eai/kernel.py", "crc_eai/problem.py"} <= rels
     assert {r.split("/")[0] for r in rels if "/" in r} == {"crc_eai"}
+    assert "crc_eai/biobj_reference.npz" in rels  # the bi-objective instances' reference sets
     assert versions.plugin_files("pkmbench_problems.crc_eai.biobj")[1] == files  # one unit

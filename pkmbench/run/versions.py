@@ -6,7 +6,8 @@ pkmbench, of the problem's and of the solver's distributions, of the numerical s
 version, and, for code that can change under an unchanged version (an editable or
 local-directory install, a distribution not installed by an installer, a module that is
 only on ``sys.path``), a hash of its ``.py`` files: of the whole ``pkmbench`` package for
-the core (``pkmbench_source``), of the plugin's own unit (`plugin_files`) for a plugin.
+the core (``pkmbench_source``), of the plugin's own unit (`plugin_files`, with the data files
+of its subpackages, `DATA_SUFFIXES`: e.g. a stored Pareto reference set) for a plugin.
 """
 
 from __future__ import annotations
@@ -146,6 +147,18 @@ def _walk_py(root: Path) -> list[Path]:
     return files
 
 
+#: package data that can change a plugin's numbers (reference sets, stored tables): hashed with its code
+DATA_SUFFIXES = (".json", ".npz", ".npy", ".csv")
+
+
+def _walk_data(root: Path) -> list[Path]:
+    files = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__" and not d.startswith("."))
+        files += [Path(dirpath) / f for f in sorted(filenames) if f.endswith(DATA_SUFFIXES)]
+    return files
+
+
 _FROM = re.compile(r"^[ \t]*from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*)", re.M)
 _IMPORT = re.compile(r"^[ \t]*import[ \t]+([^\n#;]*)", re.M)
 
@@ -201,6 +214,8 @@ def _plugin_unit(top: str, sub: str | None) -> tuple[Path, tuple[Path, ...]] | N
                       & subs - taken)
         if not todo:
             break
+    for name in sorted(taken):  # the data the plugin's code loads (reference sets, tables) key it too
+        files.update((f, []) for f in _walk_data(root / name))
     return root, tuple(files)
 
 
