@@ -854,13 +854,26 @@ def check_claim(kind: str, args: list[str], data: Mapping[str, Any], inst: str |
 
 GEN_RE = re.compile(r"<!-- generated: (?P<spec>[^>]*?) -->\n(?P<body>.*?)<!-- end generated -->", re.S)
 CLAIM_RE = re.compile(r"<!-- claim: (?P<spec>[^>]*?) -->")
-TRIGGERS = [re.compile(r"\bsignificant(ly)?\b", re.I),
-            re.compile(r"\ball\b([ \t\n]+[\w*-]+){0,3}?[ \t\n]+(solvers?|runs?)\b", re.I)]
+#: A quantified sentence about results: a quantifier (all, every, none, always, never, each)
+#: with, at most four words later, a verb of what runs do (stop, reach, solve, converge, end at,
+#: find, fail, beat, escape, ...) or a comparison (better, worse, faster, slower); or "all" /
+#: "none" / "every one" over solvers, runs, seeds or starts ("all 5 runs", "none of the solvers",
+#: "every one of 20 runs"). "Each solver gets a budget", "every run stores its design" describe
+#: the framework and stay out of the check.
+RESULT_VERBS = (r"stop(?:s|ped)?|reach(?:es|ed)?|solve[sd]?|converge[sd]?|end(?:s|ed)?[ \t\n]+(?:up|at|in|on|near|within)|"
+                r"finds?|found|hits?|hit|fail(?:s|ed)?|succeed(?:s|ed)?|beats?|beaten|escape[sd]?|"
+                r"land(?:s|ed)?|stall(?:s|ed)?|miss(?:es|ed)?|wins?|won|lose[sd]?|lost|"
+                r"better|worse|faster|slower")
+QUANTIFIER_RE = re.compile(
+    r"\b(?:(?:all|every|none|always|never|each)\b(?:[ \t\n]+[\w*,-]+){0,4}?[ \t\n]+(?:" + RESULT_VERBS + r")"
+    r"|(?:all|none[ \t\n]+of|every[ \t\n]+one)\b(?:[ \t\n]+[\w*-]+){0,3}?[ \t\n]+(?:solvers?|runs?|seeds?|starts?))\b", re.I)
+TRIGGERS = [re.compile(r"\bsignificant(ly)?\b", re.I), QUANTIFIER_RE]
 #: (file, regex) of non-result uses of the trigger words, each with its reason.
 ALLOW = [
     (r".*", r"significant\s+(digits|figures)"),            # number formatting, not a result
     (r"docs/planar-3rpr-spec\.md", r"All 6 runs \(best1bin"),  # how a spec value was found
     (r"docs/delta-cyl\.md", r"started from all 16\s+runs"),  # how f* was certified, not a benchmark
+    (r"docs/plugins\.md", r"never\s+reaches\s+(:|_evaluate)"),  # a design outside the box never reaches `_evaluate`
 ]
 #: Sections whose every number must come from a generated block: (file, heading or None = whole file).
 RESULT_SECTIONS = [
@@ -962,7 +975,36 @@ def _strip(par: str) -> str:
     return par
 
 
+CLAIM_TOKEN = "\x00claim\x00"
+#: Abbreviations whose period ends no sentence.
+_ABBREV = re.compile(r"\b(e\.g|i\.e|vs|cf|etc|Fig|Eq|resp|approx|al)\.", re.I)
+
+
+def _sentences(body: str) -> list[tuple[int, str]]:
+    """(offset, sentence) of a paragraph whose claim markers are CLAIM_TOKENs: split after . ! ? ; :
+    followed by white space; a marker right after a sentence's end belongs to that sentence."""
+    prot = _ABBREV.sub(lambda m: m.group(0)[:-1] + "\x01", body)
+    out: list[tuple[int, str]] = []
+    start = 0
+    for m in re.finditer(r"(?<=[.!?;:])\s+", prot):
+        out.append((start, body[start:m.start()]))
+        start = m.end()
+    out.append((start, body[start:]))
+    merged: list[tuple[int, str]] = []
+    for off, sent in out:
+        lead = re.match(r"(\s*" + CLAIM_TOKEN + r"[\s.,;:]*)+", sent)
+        if lead and merged:
+            poff, psent = merged[-1]
+            merged[-1] = (poff, psent + " " + lead.group(0))
+            off, sent = off + lead.end(), sent[lead.end():]
+        if sent.strip():
+            merged.append((off, sent))
+    return merged
+
+
 def lint(text: str, data: Mapping[str, Any], where: str) -> list[str]:
+    """False claims, and each sentence with a trigger word but no claim marker of its own (a
+    marker vouches for its own sentence only, not for its paragraph)."""
     problems = []
     for line, par in _paragraphs(text):
         claims = list(CLAIM_RE.finditer(par))
@@ -977,16 +1019,18 @@ def lint(text: str, data: Mapping[str, Any], where: str) -> list[str]:
             why = check_claim(pos[0], pos[1:], data[kw["in"]], kw.get("instance"))
             if why:
                 problems.append(f"{where}:{line}: false claim '{m.group('spec')}': {why}")
-        body = _strip(par)
-        if claims:
-            continue
-        for trig in TRIGGERS:
-            hit = trig.search(body)
-            if hit and not any(re.fullmatch(f, where) and re.search(a, body) for f, a in ALLOW):
-                at = line + body[:hit.start()].count("\n")
-                problems.append(f"{where}:{at}: '{' '.join(hit.group(0).split())}' in a paragraph with neither a claim "
-                                f"marker nor a generated block")
-                break
+        body = _strip(CLAIM_RE.sub(lambda m: " " + CLAIM_TOKEN + " " + "\n" * m.group(0).count("\n"), par))
+        for off, sent in _sentences(body):
+            if CLAIM_TOKEN in sent:
+                continue
+            for trig in TRIGGERS:
+                hit = trig.search(sent)
+                if hit and not any(re.fullmatch(f, where) and re.search(a, sent) for f, a in ALLOW):
+                    at = line + body[:off + hit.start()].count("\n")
+                    what = " ".join(hit.group(0).split())
+                    problems.append(f"{where}:{at}: '{what}' in a sentence with neither a claim "
+                                    f"marker nor a generated block")
+                    break
     return problems
 
 

@@ -117,9 +117,9 @@ def test_unmarked_significance_and_all_fail_the_lint(tmp_path):
                                "On delta-cyl all 5 runs of scipy-de end within the target.\n\n"
                                "The values are printed with six significant digits.")
     got = [p for p in dc.run(root) if "planted.md" in p]
-    assert got == ["docs/planted.md:3: 'significantly' in a paragraph with neither a claim marker "
+    assert got == ["docs/planted.md:3: 'significantly' in a sentence with neither a claim marker "
                    "nor a generated block",
-                   "docs/planted.md:5: 'all 5 runs' in a paragraph with neither a claim marker nor a "
+                   "docs/planted.md:5: 'all 5 runs of scipy-de end within' in a sentence with neither a claim marker nor a "
                    "generated block"]
 
 
@@ -205,3 +205,42 @@ def test_a_timing_is_a_scripts_stored_output_with_machine_and_load(tmp_path):
     perf.write_text(text.replace(anchor, anchor + "A nevergrad-cma run takes 1.9 s.\n\n"))
     got = [p for p in dc.run(root) if "result section" in p]
     assert len(got) == 1 and got[0].startswith("docs/performance.md:") and "'1.9'" in got[0], got
+
+
+def test_a_claim_marker_vouches_for_its_own_sentence_only(tmp_path):
+    """A marked sentence followed by an unmarked "significantly worse" in the same paragraph fails
+    on the second sentence; marking that sentence too makes the paragraph pass.
+
+    catches: the old paragraph-wide exemption (one marker anywhere let every other sentence of the
+    paragraph say "significant" or "all" unchecked)."""
+    root = _tree(tmp_path)
+    marked = "scipy-de has the lower median <!-- claim: less median scipy-de pymoo-ga in=planted -->."
+    _plant(root, _data(0.04), marked + " Every other solver is significantly worse.")
+    got = [p for p in dc.run(root) if "planted.md" in p]
+    assert got == ["docs/planted.md:3: 'significantly' in a sentence with neither a claim marker "
+                   "nor a generated block"], got
+    _plant(root, _data(0.04), marked + " pyswarms-pso is significantly worse "
+                              "<!-- claim: significant scipy-de pyswarms-pso in=planted -->.")
+    assert [p for p in dc.run(root) if "planted.md" in p] == []
+
+
+def test_planted_all_where_four_of_five_fails(tmp_path):
+    """The reviewer's plant: "all stop at" (a quantifier before a verb, not before "runs") is
+    caught unmarked; marked as all-solved on data where 4 of 5 runs reached the target it is a
+    false claim; "each solver gets the same budget" (a description, no result verb) passes.
+
+    catches: a trigger that fires only on "all ... solvers/runs" (it missed "all stop at
+    0.970227", then true of 4 of 5 runs), and an all-claim checked against a majority."""
+    root = _tree(tmp_path)
+    data = _data(0.04)
+    sv = data["instances"]["crc-eai"]["solvers"]["pyswarms-pso"]
+    sv.update(runs=5, successes=4, success=0.8, hits={"0.001": 4})
+    _plant(root, data, "The pyswarms-pso runs all stop at 0.995.\n\n"
+                       "Each solver gets the same budget.\n\n"
+                       "The pyswarms-pso runs all stop within the target "
+                       "<!-- claim: all-solved pyswarms-pso 1e-3 in=planted -->.")
+    got = [p for p in dc.run(root) if "planted.md" in p]
+    assert got == ["docs/planted.md:3: 'all stop' in a sentence with neither a claim marker nor a "
+                   "generated block",
+                   "docs/planted.md:7: false claim 'all-solved pyswarms-pso 1e-3 in=planted': on "
+                   "crc-eai 4 of 5 runs of pyswarms-pso reached f* + 1e-3 |f*|"], got
