@@ -527,3 +527,25 @@ def test_a_run_stores_each_instances_family_and_dimension_for_the_report(toy, tm
     dim = p.instances[0].problem.dim
     facts = instance_facts(ResultsStore(tmp_path / "res").manifest())
     assert facts == {"s-a": {"family": "spheres", "dimension": dim}, "s-b": {"family": "spheres", "dimension": dim}}
+
+
+def test_rank_solvers_from_scores_takes_f_star_by_the_one_rule_and_per_instance_precisions():
+    """Scores only: f* is reference_value of best_known (the one f* rule), never the row's
+    smallest score; precision may be given per instance.
+
+    catches: the old second f* rule (the row's smallest median, 1000 here: tie distance 1e-3 ties
+    A = 1000 and B = 1000.0005) when no f* is given (the rule's "none": the distance is 1e-6
+    absolute, no tie); and a single precision for every instance (I2's 1e-3 must tie, I1's
+    1e-6 must not, both with f* = 1000 given)."""
+    scores = {"I1": {"A": 1000.0, "B": 1000.0005, "C": 2000.0},
+              "I2": {"A": 1000.0, "B": 1000.0005, "C": 2000.0}}
+    out = an.rank_solvers(scores=scores, weighting="instance")
+    assert out["ranks"]["I1"] == {"A": 1.0, "B": 2.0, "C": 3.0}
+    assert out["tolerance"]["I1"] == 1e-6
+    given = an.rank_solvers(scores=scores, weighting="instance", best_known={"I1": 1000.0, "I2": 1000.0})
+    assert given["ranks"]["I1"] == {"A": 1.5, "B": 1.5, "C": 3.0}  # 1e-6 * 1000 = 1e-3 >= 5e-4
+    per = an.rank_solvers(scores=scores, weighting="instance", best_known={"I1": 1000.0, "I2": 1000.0},
+                          precision={"I1": 1e-7, "I2": 1e-6})
+    assert per["ranks"]["I1"] == {"A": 1.0, "B": 2.0, "C": 3.0}  # 1e-7 * 1000 = 1e-4 < 5e-4
+    assert per["ranks"]["I2"] == {"A": 1.5, "B": 1.5, "C": 3.0}
+    assert per["tolerance"] == pytest.approx({"I1": 1e-4, "I2": 1e-3})

@@ -329,3 +329,56 @@ def test_runs_differing_only_below_the_finest_target_tie_in_the_report_tables(tm
 
     comp = an.compare_per_instance(ResultsStore(tmp_path / "res").records(), best_known={"toy-sphere": 0.0})
     assert {r["solver"]: r["mean_rank"] for r in comp["toy-sphere"]["rows"]} == {"A": 6.5, "B": 6.5}
+
+
+def test_suite_ranking_uses_each_instances_own_tie_precision(tmp_path, toy):
+    """Two instances whose stored plans give tie precisions 1e-3 and 1e-6: B ends 5e-4 above A on
+    both, a tie at 1e-3 |f*| (f* = 1) only. The suite ranking ties A and B on I1 alone: mean ranks
+    A (1.5 + 1) / 2 = 1.25, B (1.5 + 2) / 2 = 1.75.
+
+    catches: a suite ranking with one precision for all instances (the old rule: the default 1e-6
+    when the instances' precisions differ, giving A 1.0 and B 2.0), while the per-instance tables
+    use each instance's own."""
+    store = ResultsStore(tmp_path / "res")
+    store.prepare({"command": "pkmbench run (test)", "plan": {"instances": {
+        "I1": {"precision": 1e-3, "family": "F1"}, "I2": {"precision": 1e-6, "family": "F2"}}}})
+    for inst in ("I1", "I2"):
+        for k in range(3):
+            for solver, f in (("A", 1.0), ("B", 1.0005), ("C", 2.0)):
+                store.append(_rec2(solver, k, f, instance=inst,
+                                   params={"scale": 1.0 if inst == "I1" else 2.0, "fail_above": None}))
+    write_report(tmp_path / "res", plots=False, run_ids="all")  # the plan lists no run ids
+    suite = json.loads((tmp_path / "res" / "summary.json").read_text())["suite"]
+    assert suite["ranking"]["mean_ranks"] == pytest.approx({"A": 1.25, "B": 1.75, "C": 3.0})
+
+
+@pytest.mark.parametrize("hook, how, words", [
+    ("_variables", "raise", "problem 'fault-hook': _variables() raised ValueError: injected hook failure"),
+    ("__init__", "segfault",
+     "problem 'fault-hook': construction, reference() or best_known() crashed (SIGSEGV)"),
+])
+def test_a_third_party_plugin_failing_in_the_report_costs_one_line_not_the_report(tmp_path, capsys,
+                                                                                   hook, how, words):
+    """The report asks a third-party plugin (tests/faultplugins' fault-hook) for its variables,
+    reference and best-known value in an isolated child: a raise or a segfault there is one
+    WARNING line naming plugin and hook, and the report is written from the records (f* the
+    best seen value, 0.25).
+
+    catches: `_resolve` calling the plugin in the report's own process (the ValueError of
+    ``_variables`` ended the report; a segfault would end the process) or a traceback instead
+    of one line."""
+    from pathlib import Path
+
+    from conftest import installed_plugins
+
+    with installed_plugins(Path(__file__).parent / "faultplugins", ("faultplug",)):
+        store = ResultsStore(tmp_path / "res")
+        store.prepare({"command": "pkmbench run (test)"})
+        params = {"hook": hook, "how": how}
+        for k, f in enumerate([0.25, 0.5]):
+            store.append(_rec2("A", k, f, instance="h", problem="fault-hook", params=params))
+        write_report(tmp_path / "res", plots=False)
+    err = [line for line in capsys.readouterr().err.splitlines() if "fault-hook" in line]
+    assert err == [f"WARNING: h: {words}; reported without the plugin's extras"], err
+    inst = json.loads((tmp_path / "res" / "summary.json").read_text())["instances"]["h"]
+    assert inst["f_star"] == 0.25 and inst["f_star_source"] == "best seen"

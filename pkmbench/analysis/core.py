@@ -826,7 +826,7 @@ def rank_solvers(records: Any = None, alpha: float = 0.05,
                  scores: Mapping[str, Mapping[str, float]] | None = None,
                  control: str | None = None, *, families: Mapping[str, str] | None = None,
                  weighting: str = "family", best_known: Mapping[str, float] | None = None,
-                 precision: float | None = FINEST_PRECISION) -> dict[str, Any]:
+                 precision: float | Mapping[str, float | None] | None = FINEST_PRECISION) -> dict[str, Any]:
     """Rank solvers across instances: mean rank, Friedman test, Holm post-hoc, CD (Demšar 2006).
 
     Per instance, each solver's score is the median of its runs' final values, a failed
@@ -834,10 +834,13 @@ def rank_solvers(records: Any = None, alpha: float = 0.05,
     which every solver ran enter (the others are listed in ``dropped``). ``scores``
     (instance -> solver -> score, smaller better) may be given instead of records.
 
-    Ties: scores within ``precision * |f*|`` of each other (:func:`tie_tolerance`, f* the
-    instance's `reference_value`, or its best score when only ``scores`` are given; the
+    Ties: scores within ``precision * |f*|`` of each other (:func:`tie_tolerance`, the
     finest target) are made equal by :func:`snap_ties` before ranking, so differences no
-    target can see decide no rank and no test. ``precision=None`` compares exactly.
+    target can see decide no rank and no test. f* is the instance's `reference_value` (the
+    one f* rule): of its records with ``best_known``, or, when only ``scores`` are given, of
+    ``best_known`` alone (no f* known: the tie distance is ``precision`` itself, never a
+    score of the row). ``precision`` is one number or instance -> precision (each instance's
+    own; missing or None: FINEST_PRECISION); ``precision=None`` compares exactly.
 
     Scores are ranked per instance (1 = smallest, ties averaged). The **blocks** of the tests
     are the families (``weighting="family"``, the default; ``families``: instance -> family,
@@ -902,13 +905,11 @@ def rank_solvers(records: Any = None, alpha: float = 0.05,
     mat = np.array([[scores[i][s] for s in solvers] for i in instances], dtype=float)
     if precision is not None:
         for row, inst in enumerate(instances):
-            f = fstar.get(inst)
-            if f is None:
-                f = best_known.get(inst)
-            if f is None:
-                fin = mat[row][np.isfinite(mat[row])]
-                f = float(fin.min()) if fin.size else None
-            tol = tie_tolerance(f, precision)
+            # the one f* rule: from the records, or (scores only) the caller's f* through the
+            # same rule with no runs; no f* means the tie distance is the precision itself
+            f = fstar[inst] if inst in fstar else reference_value([], best_known.get(inst)).f
+            p = precision.get(inst) if isinstance(precision, Mapping) else precision
+            tol = tie_tolerance(f, FINEST_PRECISION if p is None else p)
             out["tolerance"][inst] = tol
             mat[row] = snap_ties(mat[row], tol)
     ranks = ss.rankdata(mat, axis=1)
@@ -964,7 +965,12 @@ def rank_solvers(records: Any = None, alpha: float = 0.05,
                        f"z-tests on mean ranks, Holm-adjusted, alpha = {alpha:g} (Demšar 2006). "
                        + out["weighting_note"])
     if precision is not None:
-        out["note"] += (f" Scores within {precision:g} |f*| of each other (the finest target) are ties.")
+        if isinstance(precision, Mapping):
+            ps = {FINEST_PRECISION if precision.get(i) is None else precision[i] for i in instances}
+            within = f"{ps.pop():g}" if len(ps) == 1 else "each instance's own precision times"
+        else:
+            within = f"{precision:g}"
+        out["note"] += f" Scores within {within} |f*| of each other (the finest target) are ties."
     se = math.sqrt(k * (k + 1) / (6 * nb))
     pairs = []
     for a in range(k):

@@ -47,6 +47,7 @@ class InstanceReport:
     tex: list[str] = field(default_factory=list)
     report_keys: tuple[str, ...] = ()
     reference: Any = None
+    published: Any = None          # the published designs' f as evaluated by the plugin, or why not
     f_star: float | None = None
     f_star_source: str = "best seen"
     reference_value: ReferenceValue | None = None
@@ -62,28 +63,68 @@ class InstanceReport:
         return f"{text} (cf. {src} of {self.reference.source})" if src else text
 
 
+def _plugin_facts(problem: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """What the report needs from a problem plugin, as plain data: its variables, report keys,
+    reference (with its published designs evaluated by the plugin) and best-known f. Each hook's
+    failure costs only its own part; construction failing raises (the caller reports it)."""
+    prob = get_problem(problem, **params)
+    out: dict[str, Any] = {"variables": [v.name for v in prob.variables],
+                           "tex": [f"${v.tex}$" if getattr(v, "tex", "") else "" for v in prob.variables],
+                           "report_keys": tuple(prob.report_keys), "reference": None, "known": None,
+                           "published": None}
+    try:
+        out["reference"] = prob.reference()
+    except Exception:
+        out["reference"] = None
+    try:
+        bk = prob.best_known()
+        out["known"] = float(bk.f) if bk is not None else None
+    except Exception:  # a broken plugin hook never costs the report
+        out["known"] = None
+    designs = getattr(out["reference"], "designs", ()) if out["reference"] is not None else ()
+    if designs:
+        try:
+            out["published"] = [float(v) for v in prob.evaluate([list(d.x) for d in designs]).f]
+        except Exception as e:  # a broken reference never costs the report
+            out["published"] = f"{type(e).__name__}: {e}"
+    return out
+
+
 def _resolve(name: str, records: list[dict[str, Any]]) -> InstanceReport:
+    """The instance's report data; the plugin's code (construction, ``reference``, ``best_known``,
+    the published designs' evaluation) runs through `pkmbench.run.plan.plugin_call`: here for a
+    built-in plugin, else in an isolated child, so a third-party plugin that crashes, hangs or
+    raises there costs its extras (one line on stderr), never the report."""
+    import sys
+
+    from ..run.plan import builtin, plugin_call
+    from ..plugin.registry import problems as _problems
+
     r0 = records[0]
     rep = InstanceReport(name, r0["problem"], dict(r0["params"]), records)
     known = None
     try:
-        prob = get_problem(r0["problem"], **r0["params"])
+        cls = _problems.get(r0["problem"])
     except Exception:  # the plugin is not installed here: report without its extras
-        prob = None
-    rep.problem = prob
-    if prob is not None:
-        rep.variables = [v.name for v in prob.variables]
-        rep.tex = [f"${v.tex}$" if getattr(v, "tex", "") else "" for v in prob.variables]
-        rep.report_keys = tuple(prob.report_keys)
+        cls = None
+    facts = None
+    if cls is not None:
         try:
-            rep.reference = prob.reference()
-        except Exception:
-            rep.reference = None
-        try:
-            bk = prob.best_known()
-            known = float(bk.f) if bk is not None else None
-        except Exception:  # a broken plugin hook never costs the report
-            known = None
+            facts = plugin_call(_plugin_facts, r0["problem"], dict(r0["params"]), trusted=builtin(cls),
+                                what=f"problem {r0['problem']!r}", hook="construction, reference() or best_known()", timeout=60.0)
+        except KeyboardInterrupt:
+            raise
+        except Exception as e:
+            line = f"WARNING: {name}: {str(e).splitlines()[0] if str(e) else type(e).__name__}; reported without the plugin's extras"
+            print(line, file=sys.stderr)
+            facts = None
+    rep.problem = None
+    if facts is not None:
+        rep.variables, rep.tex = list(facts["variables"]), list(facts["tex"])
+        rep.report_keys = tuple(facts["report_keys"])
+        rep.reference = facts["reference"]
+        rep.published = facts["published"]
+        known = facts["known"]
     rep.reference_value = reference_value(records, known)
     rep.f_star, rep.f_star_source = rep.reference_value.f, rep.reference_value.source
     d = max((len(r["x"]) for r in records if r.get("x")), default=0)
@@ -333,16 +374,14 @@ def reference_comparison(rep: InstanceReport, rows: Sequence[dict[str, Any]]) ->
 
 def published_designs(rep: InstanceReport) -> Table | None:
     """The source's published designs re-evaluated exactly by the problem plugin."""
-    ref, prob = rep.reference, rep.problem
+    ref, ev = rep.reference, rep.published  # evaluated by the plugin in `_plugin_facts`
     designs = getattr(ref, "designs", ()) if ref is not None else ()
-    if not designs or prob is None:
+    if not designs or ev is None:
         return None
-    try:
-        ev = prob.evaluate([list(d.x) for d in designs])
-    except Exception as e:  # a broken reference never costs the report
+    if isinstance(ev, str):
         return Table(title=f"Published designs of {ref.source}", columns=["note"],
-                     rows=[[f"could not be evaluated: {type(e).__name__}: {e}"]])
-    rows = [[d.label, *d.x, d.f, float(fx), float(fx) - d.f] for d, fx in zip(designs, ev.f)]
+                     rows=[[f"could not be evaluated: {ev}"]])
+    rows = [[d.label, *d.x, d.f, float(fx), float(fx) - d.f] for d, fx in zip(designs, ev)]
     diffs = [r[-1] for r in rows if np.isfinite(r[-1])]
     note = (f"The published f values differ from the exact ones by {min(diffs):+.6f} to {max(diffs):+.6f}."
             if diffs else "No published design is feasible as printed.")
@@ -532,8 +571,8 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
         rep.dim = rep.dim or facts.get(rep.name, {}).get("dimension", 0)
     family_of = {rep.name: (families or {}).get(rep.name) or facts.get(rep.name, {}).get("family")
                  or rep.problem_name for rep in reps}
-    precisions = {facts.get(rep.name, {}).get("precision") for rep in reps}
-    precision = precisions.pop() if len(precisions) == 1 else None  # a suite's own, else the default
+    # each instance's tie precision as stored (None: the default), for its table and the ranking
+    precision = {rep.name: facts.get(rep.name, {}).get("precision") for rep in reps}
     if multi:
         fw = _an.family_warning(family_of)
         if fw:
@@ -747,7 +786,7 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
                     target: float | None, *, family_of: Mapping[str, str] | None = None,
                     weighting: str = "family",
                     inst_stats: Mapping[str, Mapping[str, Any]] | None = None,
-                    precision: float | None = None) -> dict[str, Any]:
+                    precision: Mapping[str, float | None] | float | None = None) -> dict[str, Any]:
     """Runtime ECDF, data profiles, ERT per target and the ranking across instances; per family
     ERT and success against the dimension; the ECDF per dimension group."""
     from ..analysis import core as analysis
