@@ -746,6 +746,48 @@ def view_output(data: Mapping[str, Any], **_: str) -> str:
     return head + "\n\n```text\n" + "\n".join(data["output"]) + "\n```"
 
 
+def _measured_on(data: Mapping[str, Any]) -> str:
+    m = data["measured"]
+    mean = f", mean 1-minute load {m['load_mean']:.1f}" if m.get("load_mean") is not None else ""
+    return (f"`{data['command']}` on {m['date']} (UTC), {m['cpu_count']} cores of an {m['cpu']}, "
+            f"load average (1, 5, 15 min) {m['load_start']} at the start and {m['load_end']} at the end{mean}")
+
+
+def view_took(data: Mapping[str, Any], **_: str) -> str:
+    """One sentence: how long a measured command took, on what machine, at what load, how it exited."""
+    m = data["measured"]
+    return (f"{_measured_on(data)}: it took {duration(m['wall_s'])}"
+            + (f" and exited with code {data['exit_code']}" if data.get("exit_code") else "") + ".")
+
+
+SPEED_HEAD = re.compile(r"^(?P<problem>\S+)\s+\(defaults\)\s+d = (?P<d>\d+)\s+backend: (?P<backend>\S+)")
+SPEED_LINE = re.compile(r"^\s+population\s+(?P<n>\d+): evaluate\s+(?P<us>[\d.]+) us/design.*?"
+                        r"reference / evaluate x\s*(?P<x>\d+)")
+
+
+def view_speedups(data: Mapping[str, Any], **_: str) -> str:
+    """From ``benchmarks/speed.py``'s stored output: per problem, the compiled ``evaluate``'s time per
+    design and how many times faster it is than the per-point reference, per population size."""
+    rows: dict[str, dict[str, tuple[str, str]]] = {}
+    pops: list[str] = []
+    cur = None
+    for line in data["output"]:
+        h = SPEED_HEAD.match(line)
+        if h:
+            cur = f"{h['problem']} (d = {h['d']}, {h['backend']})"
+            rows[cur] = {}
+            continue
+        m = SPEED_LINE.match(line)
+        if m and cur:
+            rows[cur][m["n"]] = (m["us"], f"{int(m['x']):,}")
+            if m["n"] not in pops:
+                pops.append(m["n"])
+    cols = ["problem"] + [c for n in pops for c in (f"us/design at {int(n):,}", f"x reference at {int(n):,}")]
+    body = [[k] + [c for n in pops for c in v.get(n, ("–", "–"))] for k, v in rows.items()]
+    return (f"{_measured_on(data)}; it took {duration(data['measured']['wall_s'])}.\n\n"
+            + table(cols, body, "l" + "r" * (len(cols) - 1)))
+
+
 def view_grid(data: Mapping[str, Any], **_: str) -> str:
     """A sweep's table of best designs per parameter value (the report's grid table)."""
     g = data["grid"]
@@ -764,7 +806,7 @@ VIEWS: dict[str, Callable[..., str]] = {
     "families": view_families, "dimensions": view_dimensions, "first-choice": view_first_choice,
     "solved": view_solved, "verdict": view_verdict, "trap": view_trap, "table": view_table, "reading": view_reading,
     "pair": view_pair, "solvers": view_solvers, "gaps": view_gaps, "ert": view_ert, "grid": view_grid,
-    "output": view_output,
+    "output": view_output, "took": view_took, "speedups": view_speedups,
 }
 
 # --------------------------------------------------------------------------- claims
@@ -887,6 +929,7 @@ RESULT_SECTIONS = [
     ("docs/performance.md", "## Solver adapters (`python benchmarks/adapters.py`)"),
     ("docs/performance.md", "## The paper benchmark and `--jobs 2` (`python benchmarks/harness.py`)"),
     ("docs/performance.md", "## The test suite"),
+    ("README.md", "## Performance"),
 ]
 
 
