@@ -930,6 +930,8 @@ RESULT_SECTIONS = [
     ("docs/performance.md", "## The paper benchmark and `--jobs 2` (`python benchmarks/harness.py`)"),
     ("docs/performance.md", "## The test suite"),
     ("README.md", "## Performance"),
+    # measurements of the problem pages: each table a script's stored output (--measure)
+    ("docs/planar-3rpr.md", "## Difficulty and `default_budget`"),
 ]
 
 
@@ -1087,6 +1089,9 @@ def _section(text: str, heading: str | None) -> tuple[int, str]:
     return i + 1, text[i + 1: j + 1 if j >= 0 else len(text)]
 
 
+#: Numbers in a result section that are no results: a target's tolerance 1e-N (a definition the
+#: tables use, like "within 1e-3 of f*"). Everything else there is a result and must be generated.
+NOT_RESULTS = re.compile(r"1e-\d+")
 NUMBER_RE = re.compile(r"(?<![\w.*-])[-+]?\d[\d,]*(\.\d+)?([eE][-+]?\d+)?(?![\w])")
 
 
@@ -1104,7 +1109,7 @@ def number_lint(text: str, where: str) -> list[str]:
             body = _strip(par)
             body = re.sub(r"\b[A-Za-z][\w.-]*\d[\w.-]*", " ", body)  # identifiers: pkm-0.2, crc-eai-arc-w0.6
             body = re.sub(r"^#+ .*$", " ", body, flags=re.M)  # headings name things ("pkmbench 0.2")
-            m = NUMBER_RE.search(body)
+            m = next((m for m in NUMBER_RE.finditer(body) if not NOT_RESULTS.fullmatch(m.group(0))), None)
             if m:
                 problems.append(f"{where}:{base + line}: the number {m.group(0)!r} in a result section "
                                 f"is not generated from docs/data (put it in a generated block)")
