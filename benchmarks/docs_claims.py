@@ -29,10 +29,16 @@
     ``best SOLVER`` (the lowest mean rank), ``less FIELD A B`` (A's ert, median, best, nfev or
     f_at_10pct below B's), ``all-solved SOLVER DELTA`` (every run of SOLVER
     reached f* + DELTA |f*| on the instance, or on every instance), ``none-solved SOLVER DELTA``;
-  - a paragraph of a scanned file says "significant(ly)" or "all" + "solver(s)/run(s)" with
-    neither a claim marker nor a generated block (an allow-list holds the non-result uses);
+    on a script's stored output (``--measure``): ``output-has REGEX`` (a line matches),
+    ``output-every SELECT MUST`` (every line matching SELECT matches MUST; regexes without
+    spaces or '=', ``\\s`` for a space);
+  - a sentence of a scanned file says "significant(ly)", or quantifies over results (all, every,
+    none, always, never, each before a verb of what runs do or a comparison, or "all" / "none of"
+    / "every one" over solvers, runs, seeds or starts: ``QUANTIFIER_RE``) outside generated blocks
+    and without a claim marker of its own (a marker vouches for its sentence only, not its
+    paragraph; an allow-list holds the non-result uses);
   - a result section (``RESULT_SECTIONS``) holds a number outside generated blocks, code and
-    identifiers: every number there must come from the data.
+    identifiers (a tolerance 1e-N excepted): every number there must come from the data.
 
 Only the standard library is needed for --check and --write (CI runs them without pkmbench's
 analysis stack); --extract imports pkmbench.
@@ -885,9 +891,24 @@ def check_claim(kind: str, args: list[str], data: Mapping[str, Any], inst: str |
                 if kind == "none-solved" and h != 0:
                     return f"on {i} {h} of {sv['runs']} runs of {a} reached f* + {delta} |f*|"
             return None
+        if kind in ("output-has", "output-every"):
+            # a measured script's stored output: a line matching REGEX (no spaces: \\s), or every
+            # line matching SELECT also matching MUST
+            lines = data.get("output")
+            if lines is None:
+                return "no stored output (a --measure data file) to check"
+            if kind == "output-has":
+                (rx,) = args
+                return None if any(re.search(rx, ln) for ln in lines) else f"no output line matches {rx!r}"
+            sel, must = args
+            chosen = [ln for ln in lines if re.search(sel, ln)]
+            if not chosen:
+                return f"no output line matches {sel!r}"
+            bad = [ln.strip() for ln in chosen if not re.search(must, ln)]
+            return None if not bad else f"{len(bad)} of {len(chosen)} lines matching {sel!r} do not match {must!r}: {bad[0]}"
     except ClaimError as e:
         return str(e)
-    except ValueError:
+    except (ValueError, re.error):
         return f"wrong arguments {args}"
     return f"unknown claim kind {kind!r}"
 
@@ -932,6 +953,7 @@ RESULT_SECTIONS = [
     ("README.md", "## Performance"),
     # measurements of the problem pages: each table a script's stored output (--measure)
     ("docs/planar-3rpr.md", "## Difficulty and `default_budget`"),
+    ("docs/hexapod.md", "## Difficulty and `default_budget`"),
 ]
 
 

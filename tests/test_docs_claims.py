@@ -244,3 +244,28 @@ def test_planted_all_where_four_of_five_fails(tmp_path):
                    "generated block",
                    "docs/planted.md:7: false claim 'all-solved pyswarms-pso 1e-3 in=planted': on "
                    "crc-eai 4 of 5 runs of pyswarms-pso reached f* + 1e-3 |f*|"], got
+
+
+def test_claims_on_a_measured_scripts_output(tmp_path):
+    """``output-has`` and ``output-every`` check a sentence against a --measure file's stored
+    lines: "3/5" where the output says 3/5 holds, "5/5" fails, and "every free line has a gap
+    above one" fails as soon as one free line's gap is 0.97.
+
+    catches: a hand-typed count beside a measured table (docs/hexapod.md said "half the runs"
+    where its table said 3/5), and an every-claim checked against one line only."""
+    root = _tree(tmp_path)
+    data = {"name": "m", "format": 1, "kind": "timing", "command": "python x.py", "exit_code": 0,
+            "measured": {}, "output": ["tern 4000: within 1e-3 3/5, median gap 0.0008",
+                                       "free 500: median gap 1.97", "free 4000: median gap 0.97"]}
+    (root / "docs" / "data" / "m.json").write_text(json.dumps(data))
+    (root / "docs" / "planted.md").write_text(
+        "# planted\n\n"
+        "Three of five <!-- claim: output-has ^tern\\s4000:.*1e-3\\s3/5 in=m -->.\n\n"
+        "All five reach it <!-- claim: output-has ^tern\\s4000:.*1e-3\\s5/5 in=m -->.\n\n"
+        "free never gets within one <!-- claim: output-every ^free median\\sgap\\s[1-9] in=m -->.\n")
+    got = [p for p in dc.run(root) if "planted.md" in p]
+    assert got == [
+        "docs/planted.md:5: false claim 'output-has ^tern\\s4000:.*1e-3\\s5/5 in=m': no output line "
+        "matches '^tern\\\\s4000:.*1e-3\\\\s5/5'",
+        "docs/planted.md:7: false claim 'output-every ^free median\\sgap\\s[1-9] in=m': 1 of 2 lines "
+        "matching '^free' do not match 'median\\\\sgap\\\\s[1-9]': free 4000: median gap 0.97"], got
