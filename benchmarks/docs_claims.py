@@ -739,8 +739,9 @@ def view_ert(data: Mapping[str, Any], solvers: str = "", instance: str = "", **_
     return f"On {inst} at the default budget: " + "; ".join(parts) + "."
 
 
-def view_output(data: Mapping[str, Any], **_: str) -> str:
-    """A benchmark script's printed output, with the command, the machine, the date and the load."""
+def view_output(data: Mapping[str, Any], match: str = "", **_: str) -> str:
+    """A benchmark script's printed output, with the command, the machine, the date and the load
+    (``match=REGEX``: only the lines it matches, for a section that needs a few of them)."""
     m = data["measured"]
     pk = ", ".join(f"{k} {v}" for k, v in m.get("packages", {}).items())
     mean = f", mean 1-minute load {m['load_mean']:.1f} over the run" if m.get("load_mean") is not None else ""
@@ -749,7 +750,10 @@ def view_output(data: Mapping[str, Any], **_: str) -> str:
             f"{m['load_start']} at the start and {m['load_end']} at the end{mean}."
             + (f" {m['note']}" if m.get("note") else "")
             + ("" if not data.get("exit_code") else f" It exited with code {data['exit_code']}."))
-    return head + "\n\n```text\n" + "\n".join(data["output"]) + "\n```"
+    lines = [ln for ln in data["output"] if re.search(match, ln)] if match else data["output"]
+    if match:
+        head += f" The lines of its output that match `{match}`:"
+    return head + "\n\n```text\n" + "\n".join(lines) + "\n```"
 
 
 def _measured_on(data: Mapping[str, Any]) -> str:
@@ -954,6 +958,7 @@ RESULT_SECTIONS = [
     # measurements of the problem pages: each table a script's stored output (--measure)
     ("docs/planar-3rpr.md", "## Difficulty and `default_budget`"),
     ("docs/hexapod.md", "## Difficulty and `default_budget`"),
+    ("docs/delta-cyl.md", "## Difficulty and `default_budget`"),
 ]
 
 
