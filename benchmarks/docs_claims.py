@@ -959,6 +959,7 @@ RESULT_SECTIONS = [
     ("docs/planar-3rpr.md", "## Difficulty and `default_budget`"),
     ("docs/hexapod.md", "## Difficulty and `default_budget`"),
     ("docs/delta-cyl.md", "## Difficulty and `default_budget`"),
+    ("docs/constrained-solvers.md", "## Acceptance (measured: `python benchmarks/constrained_acceptance.py`)"),
 ]
 
 
