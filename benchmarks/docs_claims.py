@@ -921,6 +921,9 @@ def check_claim(kind: str, args: list[str], data: Mapping[str, Any], inst: str |
 
 GEN_RE = re.compile(r"<!-- generated: (?P<spec>[^>]*?) -->\n(?P<body>.*?)<!-- end generated -->", re.S)
 CLAIM_RE = re.compile(r"<!-- claim: (?P<spec>[^>]*?) -->")
+#: docs/local-vs-global.md's blocks, generated and checked by benchmarks/local_vs_global.py (its
+#: --check runs in tests/test_constrained_solvers.py): generated text here too
+LVG_RE = re.compile(r"<!-- lvg: [^>]*? -->\n.*?<!-- end lvg -->", re.S)
 #: A quantified sentence about results: a quantifier (all, every, none, always, never, each)
 #: with, at most four words later, a verb of what runs do (stop, reach, solve, converge, end at,
 #: find, fail, beat, escape, ...) or a comparison (better, worse, faster, slower); or "all" /
@@ -1025,6 +1028,7 @@ def _paragraphs(text: str) -> list[tuple[int, str]]:
     """(line, paragraph) with generated blocks and fenced code blanked out (lines kept)."""
     blank = lambda m: "\n" * m.group(0).count("\n")  # noqa: E731
     text = GEN_RE.sub(blank, text)
+    text = LVG_RE.sub(blank, text)
     text = re.sub(r"^```.*?^```", blank, text, flags=re.S | re.M)
     out, start, buf = [], 1, []
     for i, line in enumerate(text.split("\n"), 1):
