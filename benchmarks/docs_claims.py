@@ -963,6 +963,7 @@ RESULT_SECTIONS = [
     ("docs/hexapod.md", "## Difficulty and `default_budget`"),
     ("docs/delta-cyl.md", "## Difficulty and `default_budget`"),
     ("docs/constrained-solvers.md", "## Acceptance (measured: `python benchmarks/constrained_acceptance.py`)"),
+    ("docs/constrained-solvers.md", "## Suite run and adapter overhead"),
 ]
 
 
