@@ -380,5 +380,7 @@ def test_a_third_party_plugin_failing_in_the_report_costs_one_line_not_the_repor
         write_report(tmp_path / "res", plots=False)
     err = [line for line in capsys.readouterr().err.splitlines() if "fault-hook" in line]
     assert err == [f"WARNING: h: {words}; reported without the plugin's extras"], err
-    inst = json.loads((tmp_path / "res" / "summary.json").read_text())["instances"]["h"]
+    summary = json.loads((tmp_path / "res" / "summary.json").read_text())
+    inst = summary["instances"]["h"]
     assert inst["f_star"] == 0.25 and inst["f_star_source"] == "best seen"
+    assert err[0] in summary["warnings"]  # and the report itself says it, at the top

@@ -48,6 +48,7 @@ class InstanceReport:
     report_keys: tuple[str, ...] = ()
     reference: Any = None
     published: Any = None          # the published designs' f as evaluated by the plugin, or why not
+    plugin_warning: str | None = None  # one line when the plugin failed while asked for its facts
     f_star: float | None = None
     f_star_source: str = "best seen"
     reference_value: ReferenceValue | None = None
@@ -117,6 +118,7 @@ def _resolve(name: str, records: list[dict[str, Any]]) -> InstanceReport:
         except Exception as e:
             line = f"WARNING: {name}: {str(e).splitlines()[0] if str(e) else type(e).__name__}; reported without the plugin's extras"
             print(line, file=sys.stderr)
+            rep.plugin_warning = line
             facts = None
     rep.problem = None
     if facts is not None:
@@ -560,7 +562,7 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
     for r in records:  # a solver's runs on one problem made by more than one set of versions
         by_pair.setdefault((r["problem"], r["solver"]), set()).add(json.dumps(r.get("versions"), sort_keys=True))
     mixed = sorted(f"{s} on {p}" for (p, s), v in by_pair.items() if len(v) > 1)
-    warnings: list[str] = []
+    warnings: list[str] = [rep.plugin_warning for rep in reps if rep.plugin_warning]
     for rep in reps:
         ref = rep.reference_value
         if ref is not None and ref.beaten:
