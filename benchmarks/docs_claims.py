@@ -29,10 +29,16 @@
     ``best SOLVER`` (the lowest mean rank), ``less FIELD A B`` (A's ert, median, best, nfev or
     f_at_10pct below B's), ``all-solved SOLVER DELTA`` (every run of SOLVER
     reached f* + DELTA |f*| on the instance, or on every instance), ``none-solved SOLVER DELTA``;
-  - a paragraph of a scanned file says "significant(ly)" or "all" + "solver(s)/run(s)" with
-    neither a claim marker nor a generated block (an allow-list holds the non-result uses);
+    on a script's stored output (``--measure``): ``output-has REGEX`` (a line matches),
+    ``output-every SELECT MUST`` (every line matching SELECT matches MUST; regexes without
+    spaces or '=', ``\\s`` for a space);
+  - a sentence of a scanned file says "significant(ly)", or quantifies over results (all, every,
+    none, always, never, each before a verb of what runs do or a comparison, or "all" / "none of"
+    / "every one" over solvers, runs, seeds or starts: ``QUANTIFIER_RE``) outside generated blocks
+    and without a claim marker of its own (a marker vouches for its sentence only, not its
+    paragraph; an allow-list holds the non-result uses);
   - a result section (``RESULT_SECTIONS``) holds a number outside generated blocks, code and
-    identifiers: every number there must come from the data.
+    identifiers (a tolerance 1e-N excepted): every number there must come from the data.
 
 Only the standard library is needed for --check and --write (CI runs them without pkmbench's
 analysis stack); --extract imports pkmbench.
@@ -733,8 +739,9 @@ def view_ert(data: Mapping[str, Any], solvers: str = "", instance: str = "", **_
     return f"On {inst} at the default budget: " + "; ".join(parts) + "."
 
 
-def view_output(data: Mapping[str, Any], **_: str) -> str:
-    """A benchmark script's printed output, with the command, the machine, the date and the load."""
+def view_output(data: Mapping[str, Any], match: str = "", **_: str) -> str:
+    """A benchmark script's printed output, with the command, the machine, the date and the load
+    (``match=REGEX``: only the lines it matches, for a section that needs a few of them)."""
     m = data["measured"]
     pk = ", ".join(f"{k} {v}" for k, v in m.get("packages", {}).items())
     mean = f", mean 1-minute load {m['load_mean']:.1f} over the run" if m.get("load_mean") is not None else ""
@@ -743,7 +750,52 @@ def view_output(data: Mapping[str, Any], **_: str) -> str:
             f"{m['load_start']} at the start and {m['load_end']} at the end{mean}."
             + (f" {m['note']}" if m.get("note") else "")
             + ("" if not data.get("exit_code") else f" It exited with code {data['exit_code']}."))
-    return head + "\n\n```text\n" + "\n".join(data["output"]) + "\n```"
+    lines = [ln for ln in data["output"] if re.search(match, ln)] if match else data["output"]
+    if match:
+        head += f" The lines of its output that match `{match}`:"
+    return head + "\n\n```text\n" + "\n".join(lines) + "\n```"
+
+
+def _measured_on(data: Mapping[str, Any]) -> str:
+    m = data["measured"]
+    mean = f", mean 1-minute load {m['load_mean']:.1f}" if m.get("load_mean") is not None else ""
+    return (f"`{data['command']}` on {m['date']} (UTC), {m['cpu_count']} cores of an {m['cpu']}, "
+            f"load average (1, 5, 15 min) {m['load_start']} at the start and {m['load_end']} at the end{mean}")
+
+
+def view_took(data: Mapping[str, Any], **_: str) -> str:
+    """One sentence: how long a measured command took, on what machine, at what load, how it exited."""
+    m = data["measured"]
+    return (f"{_measured_on(data)}: it took {duration(m['wall_s'])}"
+            + (f" and exited with code {data['exit_code']}" if data.get("exit_code") else "") + ".")
+
+
+SPEED_HEAD = re.compile(r"^(?P<problem>\S+)\s+\(defaults\)\s+d = (?P<d>\d+)\s+backend: (?P<backend>\S+)")
+SPEED_LINE = re.compile(r"^\s+population\s+(?P<n>\d+): evaluate\s+(?P<us>[\d.]+) us/design.*?"
+                        r"reference / evaluate x\s*(?P<x>\d+)")
+
+
+def view_speedups(data: Mapping[str, Any], **_: str) -> str:
+    """From ``benchmarks/speed.py``'s stored output: per problem, the compiled ``evaluate``'s time per
+    design and how many times faster it is than the per-point reference, per population size."""
+    rows: dict[str, dict[str, tuple[str, str]]] = {}
+    pops: list[str] = []
+    cur = None
+    for line in data["output"]:
+        h = SPEED_HEAD.match(line)
+        if h:
+            cur = f"{h['problem']} (d = {h['d']}, {h['backend']})"
+            rows[cur] = {}
+            continue
+        m = SPEED_LINE.match(line)
+        if m and cur:
+            rows[cur][m["n"]] = (m["us"], f"{int(m['x']):,}")
+            if m["n"] not in pops:
+                pops.append(m["n"])
+    cols = ["problem"] + [c for n in pops for c in (f"us/design at {int(n):,}", f"x reference at {int(n):,}")]
+    body = [[k] + [c for n in pops for c in v.get(n, ("–", "–"))] for k, v in rows.items()]
+    return (f"{_measured_on(data)}; it took {duration(data['measured']['wall_s'])}.\n\n"
+            + table(cols, body, "l" + "r" * (len(cols) - 1)))
 
 
 def view_grid(data: Mapping[str, Any], **_: str) -> str:
@@ -764,7 +816,7 @@ VIEWS: dict[str, Callable[..., str]] = {
     "families": view_families, "dimensions": view_dimensions, "first-choice": view_first_choice,
     "solved": view_solved, "verdict": view_verdict, "trap": view_trap, "table": view_table, "reading": view_reading,
     "pair": view_pair, "solvers": view_solvers, "gaps": view_gaps, "ert": view_ert, "grid": view_grid,
-    "output": view_output,
+    "output": view_output, "took": view_took, "speedups": view_speedups,
 }
 
 # --------------------------------------------------------------------------- claims
@@ -843,9 +895,24 @@ def check_claim(kind: str, args: list[str], data: Mapping[str, Any], inst: str |
                 if kind == "none-solved" and h != 0:
                     return f"on {i} {h} of {sv['runs']} runs of {a} reached f* + {delta} |f*|"
             return None
+        if kind in ("output-has", "output-every"):
+            # a measured script's stored output: a line matching REGEX (no spaces: \\s), or every
+            # line matching SELECT also matching MUST
+            lines = data.get("output")
+            if lines is None:
+                return "no stored output (a --measure data file) to check"
+            if kind == "output-has":
+                (rx,) = args
+                return None if any(re.search(rx, ln) for ln in lines) else f"no output line matches {rx!r}"
+            sel, must = args
+            chosen = [ln for ln in lines if re.search(sel, ln)]
+            if not chosen:
+                return f"no output line matches {sel!r}"
+            bad = [ln.strip() for ln in chosen if not re.search(must, ln)]
+            return None if not bad else f"{len(bad)} of {len(chosen)} lines matching {sel!r} do not match {must!r}: {bad[0]}"
     except ClaimError as e:
         return str(e)
-    except ValueError:
+    except (ValueError, re.error):
         return f"wrong arguments {args}"
     return f"unknown claim kind {kind!r}"
 
@@ -854,13 +921,29 @@ def check_claim(kind: str, args: list[str], data: Mapping[str, Any], inst: str |
 
 GEN_RE = re.compile(r"<!-- generated: (?P<spec>[^>]*?) -->\n(?P<body>.*?)<!-- end generated -->", re.S)
 CLAIM_RE = re.compile(r"<!-- claim: (?P<spec>[^>]*?) -->")
-TRIGGERS = [re.compile(r"\bsignificant(ly)?\b", re.I),
-            re.compile(r"\ball\b([ \t\n]+[\w*-]+){0,3}?[ \t\n]+(solvers?|runs?)\b", re.I)]
+#: docs/local-vs-global.md's blocks, generated and checked by benchmarks/local_vs_global.py (its
+#: --check runs in tests/test_constrained_solvers.py): generated text here too
+LVG_RE = re.compile(r"<!-- lvg: [^>]*? -->\n.*?<!-- end lvg -->", re.S)
+#: A quantified sentence about results: a quantifier (all, every, none, always, never, each)
+#: with, at most four words later, a verb of what runs do (stop, reach, solve, converge, end at,
+#: find, fail, beat, escape, ...) or a comparison (better, worse, faster, slower); or "all" /
+#: "none" / "every one" over solvers, runs, seeds or starts ("all 5 runs", "none of the solvers",
+#: "every one of 20 runs"). "Each solver gets a budget", "every run stores its design" describe
+#: the framework and stay out of the check.
+RESULT_VERBS = (r"stop(?:s|ped)?|reach(?:es|ed)?|solve[sd]?|converge[sd]?|end(?:s|ed)?[ \t\n]+(?:up|at|in|on|near|within)|"
+                r"finds?|found|hits?|hit|fail(?:s|ed)?|succeed(?:s|ed)?|beats?|beaten|escape[sd]?|"
+                r"land(?:s|ed)?|stall(?:s|ed)?|miss(?:es|ed)?|wins?|won|lose[sd]?|lost|"
+                r"better|worse|faster|slower")
+QUANTIFIER_RE = re.compile(
+    r"\b(?:(?:all|every|none|always|never|each)\b(?:[ \t\n]+[\w*,-]+){0,4}?[ \t\n]+(?:" + RESULT_VERBS + r")"
+    r"|(?:all|none[ \t\n]+of|every[ \t\n]+one)\b(?:[ \t\n]+[\w*-]+){0,3}?[ \t\n]+(?:solvers?|runs?|seeds?|starts?))\b", re.I)
+TRIGGERS = [re.compile(r"\bsignificant(ly)?\b", re.I), QUANTIFIER_RE]
 #: (file, regex) of non-result uses of the trigger words, each with its reason.
 ALLOW = [
     (r".*", r"significant\s+(digits|figures)"),            # number formatting, not a result
     (r"docs/planar-3rpr-spec\.md", r"All 6 runs \(best1bin"),  # how a spec value was found
     (r"docs/delta-cyl\.md", r"started from all 16\s+runs"),  # how f* was certified, not a benchmark
+    (r"docs/plugins\.md", r"never\s+reaches\s+(:|_evaluate)"),  # a design outside the box never reaches `_evaluate`
 ]
 #: Sections whose every number must come from a generated block: (file, heading or None = whole file).
 RESULT_SECTIONS = [
@@ -874,6 +957,13 @@ RESULT_SECTIONS = [
     ("docs/performance.md", "## Solver adapters (`python benchmarks/adapters.py`)"),
     ("docs/performance.md", "## The paper benchmark and `--jobs 2` (`python benchmarks/harness.py`)"),
     ("docs/performance.md", "## The test suite"),
+    ("README.md", "## Performance"),
+    # measurements of the problem pages: each table a script's stored output (--measure)
+    ("docs/planar-3rpr.md", "## Difficulty and `default_budget`"),
+    ("docs/hexapod.md", "## Difficulty and `default_budget`"),
+    ("docs/delta-cyl.md", "## Difficulty and `default_budget`"),
+    ("docs/constrained-solvers.md", "## Acceptance (measured: `python benchmarks/constrained_acceptance.py`)"),
+    ("docs/constrained-solvers.md", "## Suite run and adapter overhead"),
 ]
 
 
@@ -939,6 +1029,7 @@ def _paragraphs(text: str) -> list[tuple[int, str]]:
     """(line, paragraph) with generated blocks and fenced code blanked out (lines kept)."""
     blank = lambda m: "\n" * m.group(0).count("\n")  # noqa: E731
     text = GEN_RE.sub(blank, text)
+    text = LVG_RE.sub(blank, text)
     text = re.sub(r"^```.*?^```", blank, text, flags=re.S | re.M)
     out, start, buf = [], 1, []
     for i, line in enumerate(text.split("\n"), 1):
@@ -962,7 +1053,36 @@ def _strip(par: str) -> str:
     return par
 
 
+CLAIM_TOKEN = "\x00claim\x00"
+#: Abbreviations whose period ends no sentence.
+_ABBREV = re.compile(r"\b(e\.g|i\.e|vs|cf|etc|Fig|Eq|resp|approx|al)\.", re.I)
+
+
+def _sentences(body: str) -> list[tuple[int, str]]:
+    """(offset, sentence) of a paragraph whose claim markers are CLAIM_TOKENs: split after . ! ? ; :
+    followed by white space; a marker right after a sentence's end belongs to that sentence."""
+    prot = _ABBREV.sub(lambda m: m.group(0)[:-1] + "\x01", body)
+    out: list[tuple[int, str]] = []
+    start = 0
+    for m in re.finditer(r"(?<=[.!?;:])\s+", prot):
+        out.append((start, body[start:m.start()]))
+        start = m.end()
+    out.append((start, body[start:]))
+    merged: list[tuple[int, str]] = []
+    for off, sent in out:
+        lead = re.match(r"(\s*" + CLAIM_TOKEN + r"[\s.,;:]*)+", sent)
+        if lead and merged:
+            poff, psent = merged[-1]
+            merged[-1] = (poff, psent + " " + lead.group(0))
+            off, sent = off + lead.end(), sent[lead.end():]
+        if sent.strip():
+            merged.append((off, sent))
+    return merged
+
+
 def lint(text: str, data: Mapping[str, Any], where: str) -> list[str]:
+    """False claims, and each sentence with a trigger word but no claim marker of its own (a
+    marker vouches for its own sentence only, not for its paragraph)."""
     problems = []
     for line, par in _paragraphs(text):
         claims = list(CLAIM_RE.finditer(par))
@@ -977,16 +1097,18 @@ def lint(text: str, data: Mapping[str, Any], where: str) -> list[str]:
             why = check_claim(pos[0], pos[1:], data[kw["in"]], kw.get("instance"))
             if why:
                 problems.append(f"{where}:{line}: false claim '{m.group('spec')}': {why}")
-        body = _strip(par)
-        if claims:
-            continue
-        for trig in TRIGGERS:
-            hit = trig.search(body)
-            if hit and not any(re.fullmatch(f, where) and re.search(a, body) for f, a in ALLOW):
-                at = line + body[:hit.start()].count("\n")
-                problems.append(f"{where}:{at}: '{' '.join(hit.group(0).split())}' in a paragraph with neither a claim "
-                                f"marker nor a generated block")
-                break
+        body = _strip(CLAIM_RE.sub(lambda m: " " + CLAIM_TOKEN + " " + "\n" * m.group(0).count("\n"), par))
+        for off, sent in _sentences(body):
+            if CLAIM_TOKEN in sent:
+                continue
+            for trig in TRIGGERS:
+                hit = trig.search(sent)
+                if hit and not any(re.fullmatch(f, where) and re.search(a, sent) for f, a in ALLOW):
+                    at = line + body[:off + hit.start()].count("\n")
+                    what = " ".join(hit.group(0).split())
+                    problems.append(f"{where}:{at}: '{what}' in a sentence with neither a claim "
+                                    f"marker nor a generated block")
+                    break
     return problems
 
 
@@ -1000,6 +1122,9 @@ def _section(text: str, heading: str | None) -> tuple[int, str]:
     return i + 1, text[i + 1: j + 1 if j >= 0 else len(text)]
 
 
+#: Numbers in a result section that are no results: a target's tolerance 1e-N (a definition the
+#: tables use, like "within 1e-3 of f*"). Everything else there is a result and must be generated.
+NOT_RESULTS = re.compile(r"1e-\d+")
 NUMBER_RE = re.compile(r"(?<![\w.*-])[-+]?\d[\d,]*(\.\d+)?([eE][-+]?\d+)?(?![\w])")
 
 
@@ -1017,7 +1142,7 @@ def number_lint(text: str, where: str) -> list[str]:
             body = _strip(par)
             body = re.sub(r"\b[A-Za-z][\w.-]*\d[\w.-]*", " ", body)  # identifiers: pkm-0.2, crc-eai-arc-w0.6
             body = re.sub(r"^#+ .*$", " ", body, flags=re.M)  # headings name things ("pkmbench 0.2")
-            m = NUMBER_RE.search(body)
+            m = next((m for m in NUMBER_RE.finditer(body) if not NOT_RESULTS.fullmatch(m.group(0))), None)
             if m:
                 problems.append(f"{where}:{base + line}: the number {m.group(0)!r} in a result section "
                                 f"is not generated from docs/data (put it in a generated block)")
