@@ -268,3 +268,74 @@ def test_a_mixed_directory_gets_both_reports(tmp_path):
     rows = _csv(tmp_path / "biobj" / "indicators.csv")
     assert list(rows) == ["near"] and rows["near"]["runs"] == "1"
     assert "Multi-objective runs (biobj/report.md)" in text
+
+
+def test_the_mo_report_asks_a_third_party_plugin_in_an_isolated_child(tmp_path, capsys):
+    """A third-party bi-objective problem (defined here, so not built in) records the process that
+    constructs it and answers ``pareto_reference``: the MO report must ask it in a child process
+    (`pkmbench.run.plan.plugin_call`), as the single-objective report does, and still compute the
+    indicators from the reference it sends back; a plugin whose construction raises costs one
+    WARNING line, not the report.
+
+    catches: `write_biobj_report` constructing the plugin and calling ``pareto_reference`` in the
+    report's own process (issue 20: a plugin that crashes, exits or hangs there ends or hangs the
+    report with nothing written), or a reference lost on the way back (no indicators table)."""
+    import os
+
+    from pkmbench import ParetoReference, Problem, Variable
+    from pkmbench.plugin.registry import problems
+
+    pids = tmp_path / "pids"
+
+    class ThirdPartyMO(Problem):
+        name = "third-party-mo"
+        description = "two objectives x0 and 1 - x0; infeasible: never"
+        n_obj = 2
+        parameters = {}
+
+        def __init__(self, **params):
+            super().__init__(**params)
+            with open(pids, "a") as fh:
+                fh.write(f"{os.getpid()}\n")
+
+        def _variables(self):
+            return [Variable("x0", 0.0, 1.0), Variable("x1", 0.0, 1.0)]
+
+        def _evaluate(self, X):
+            return np.column_stack([X[:, 0], 1.0 - X[:, 0]]), np.zeros(len(X))
+
+        def pareto_reference(self):
+            with open(pids, "a") as fh:
+                fh.write(f"{os.getpid()}\n")
+            return ParetoReference((0.0, 0.0), (1.0, 1.0), ((0.0, 1.0), (0.5, 0.5), (1.0, 0.0)), "by hand")
+
+    class Broken(ThirdPartyMO):
+        name = "third-party-mo-broken"
+
+        def _variables(self):
+            raise ValueError("injected")
+
+    problems.register(ThirdPartyMO)
+    problems.register(Broken)
+    try:
+        _third_party_reports(tmp_path, capsys, pids)
+    finally:
+        problems.reset()
+
+
+def _third_party_reports(tmp_path, capsys, pids):
+    import os
+
+    from pkmbench.report.biobj import write_biobj_report
+
+    recs = [rec("t", "s", k, [[10, 0.2]], F=[[0.5, 0.5]], X=[[0.5, 0.5]], problem="third-party-mo")
+            for k in range(2)]
+    write_biobj_report(tmp_path / "out", recs, plots=False)
+    seen = {int(p) for p in pids.read_text().split()}
+    assert seen and os.getpid() not in seen, seen
+    assert (tmp_path / "out" / "indicators.csv").exists()  # the reference came back
+    bad = [{**r, "problem": "third-party-mo-broken", "instance": "b"} for r in recs]
+    write_biobj_report(tmp_path / "bad", bad, plots=False)
+    err = [line for line in capsys.readouterr().err.splitlines() if "third-party-mo-broken" in line]
+    assert err == ["WARNING: b: problem 'third-party-mo-broken': _variables() raised ValueError: injected; "
+                   "reported without the plugin's extras"], err

@@ -42,7 +42,7 @@ from ..errors import ConfigError
 from . import core
 
 __all__ = ["ECDF_TARGETS", "ERT_TARGETS", "TIE_PRECISION", "mo_records", "is_mo", "references",
-           "Reference", "run_indicators", "indicator_table", "runtime_ecdf", "ert_table",
+           "reference_of", "Reference", "run_indicators", "indicator_table", "runtime_ecdf", "ert_table",
            "fixed_budget", "convergence", "rank", "final_front", "union_front"]
 
 #: the runtime-ECDF targets: COCO's bbob-biobj grid (58 values, see the module docstring)
@@ -93,17 +93,25 @@ def references(records: Sequence[Mapping[str, Any]]) -> dict[str, Reference]:
         if r["instance"] in out:
             continue
         try:
-            prob = get_problem(r["problem"], **r["params"])
-            ref = prob.pareto_reference()
+            ref = reference_of(get_problem(r["problem"], **r["params"]))
         except Exception:  # the plugin is not installed here
             continue
-        if ref is None or not len(ref.points):
-            continue
-        objs = getattr(prob, "objectives", ()) or ()
-        out[r["instance"]] = Reference(ref.ideal, ref.nadir, ref.points, ref.how,
-                                       [getattr(o, "name", str(o)) for o in objs],
-                                       [getattr(o, "unit", "") or "" for o in objs])
+        if ref is not None:
+            out[r["instance"]] = ref
     return out
+
+
+def reference_of(prob: Any) -> Reference | None:
+    """A problem's `Reference` (from its ``pareto_reference()``, with its objectives' names and
+    units), or None when it declares no reference set or an empty one. Calls the plugin: the
+    report calls it in an isolated child for a third-party plugin."""
+    ref = prob.pareto_reference()
+    if ref is None or not len(ref.points):
+        return None
+    objs = getattr(prob, "objectives", ()) or ()
+    return Reference(ref.ideal, ref.nadir, ref.points, ref.how,
+                     [getattr(o, "name", str(o)) for o in objs],
+                     [getattr(o, "unit", "") or "" for o in objs])
 
 
 def final_front(rec: Mapping[str, Any]) -> np.ndarray:

@@ -346,8 +346,10 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
         from ..analysis.summary import label_records
 
         recs = label_records(recs)
-    refs = an.references(recs)
     groups = an._groups(recs)
+    facts = {inst: _mo_facts(inst, rs) for inst, rs in ((i, [r for b in by.values() for r in b])
+                                                         for i, by in groups.items())}
+    refs = {inst: f["reference"] for inst, f in facts.items() if f and f["reference"] is not None}
     labels = sorted({r["label"] for r in recs})
     styles = solver_styles(labels)
     insts = list(groups)
@@ -377,8 +379,8 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
         tabs["ert"] = ert_table(f"ERT per target on {inst}", {inst: ert[inst]}, an.ERT_TARGETS)
         tabs["fixed-budget"] = fixed_budget_table(inst, fb[inst])
         F, X = an.union_front([r for rs in by.values() for r in rs])
-        prob = _problem(by)
-        variables = [v.name for v in prob.variables] if prob is not None else []
+        pf = facts[inst] or {}
+        variables = list(pf.get("variables") or [])
         dt = design_table(inst, F, X, ref, variables) if ref is not None else None
         if dt is not None:
             tabs["front-designs"] = dt
@@ -397,8 +399,7 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
                 images.append((p, f"Indicator difference against evaluations on {inst}: median and "
                                   f"interquartile band"))
         if plots and ref is not None:
-            p = design_figure(inst, F, X, ref, variables, getattr(prob, "lower", None),
-                              getattr(prob, "upper", None), d)
+            p = design_figure(inst, F, X, ref, variables, pf.get("lower"), pf.get("upper"), d)
             if p:
                 images.append((p, f"The front in design terms on {inst}: every run's final non-dominated "
                                   f"points together, coloured by the design variables that change most"))
@@ -477,13 +478,43 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
     return "\n".join([line, *warnings, "", *text]).rstrip()
 
 
-def _problem(by: Mapping[str, Sequence[Mapping[str, Any]]]) -> Any:
+def _facts_here(problem: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """What the MO report needs from a problem plugin, as plain data: its reference set (an
+    `pkmbench.analysis.biobj.Reference`, or None), variable names and box."""
     from ..plugin.registry import get_problem
 
-    r = next(r for rs in by.values() for r in rs)
+    prob = get_problem(problem, **params)
     try:
-        return get_problem(r["problem"], **r["params"])
-    except Exception:
+        ref = an.reference_of(prob)
+    except Exception:  # a broken pareto_reference(): no indicators for the instance
+        ref = None
+    return {"reference": ref, "variables": [v.name for v in prob.variables],
+            "lower": np.array(prob.lower, dtype=float), "upper": np.array(prob.upper, dtype=float)}
+
+
+def _mo_facts(inst: str, runs: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+    """`_facts_here` of the instance's problem, through `pkmbench.run.plan.plugin_call` (as the
+    single-objective report's `pkmbench.report.build._resolve`): here for a built-in plugin, else
+    in an isolated child; None (with one WARNING line on stderr) when it fails or is not installed."""
+    import sys
+
+    from ..plugin.registry import problems as _problems
+    from ..run.plan import builtin, plugin_call
+
+    r = runs[0]
+    try:
+        cls = _problems.get(r["problem"])
+    except Exception:  # the plugin is not installed here: no reference, no design names
+        return None
+    try:
+        return plugin_call(_facts_here, r["problem"], dict(r["params"]), trusted=builtin(cls),
+                           what=f"problem {r['problem']!r}", hook="construction or pareto_reference()",
+                           timeout=60.0)
+    except KeyboardInterrupt:
+        raise
+    except Exception as e:
+        text = str(e).splitlines()[0] if str(e) else type(e).__name__
+        print(f"WARNING: {inst}: {text}; reported without the plugin's extras", file=sys.stderr)
         return None
 
 
