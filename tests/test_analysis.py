@@ -549,3 +549,18 @@ def test_rank_solvers_from_scores_takes_f_star_by_the_one_rule_and_per_instance_
     assert per["ranks"]["I1"] == {"A": 1.0, "B": 2.0, "C": 3.0}  # 1e-7 * 1000 = 1e-4 < 5e-4
     assert per["ranks"]["I2"] == {"A": 1.5, "B": 1.5, "C": 3.0}
     assert per["tolerance"] == pytest.approx({"I1": 1e-4, "I2": 1e-3})
+
+
+def test_the_weighting_note_counts_each_familys_instances():
+    """Families A (3 instances) and B (1): the caption every cross-instance statistic carries.
+
+    catches: the old note "the 4 instances of a family share its weight", which gave the total
+    count as if every family held that many (docs/local-vs-global.md: 4 instances in 3 families)."""
+    from pkmbench.analysis.core import weighting_note
+
+    fam = {"a1": "A", "a2": "A", "a3": "A", "b": "B"}
+    assert weighting_note("family", fam) == ("Weighting: each of the 2 families weighs the same "
+                                             "(A: 3 instances, B: 1 instance); a family's instances "
+                                             "share its weight evenly.")
+    assert weighting_note("instance", fam) == ("Weighting: each of the 4 instances weighs the same "
+                                               "(2 families; per-instance weighting).")

@@ -144,8 +144,10 @@ def weighting_note(weighting: str, family_of: Mapping[str, str], instances: Sequ
     insts = list(dict.fromkeys(instances if instances is not None else family_of))
     fams = sorted({family_of.get(i, i) for i in insts})
     if _check_weighting(weighting) == "family":
-        return (f"Weighting: each of the {len(fams)} families weighs the same ({', '.join(fams)}); "
-                f"the {len(insts)} instances of a family share its weight.")
+        count = {f: sum(family_of.get(i, i) == f for i in insts) for f in fams}
+        return (f"Weighting: each of the {len(fams)} families weighs the same ("
+                + ", ".join(f"{f}: {count[f]} instance{'' if count[f] == 1 else 's'}" for f in fams)
+                + "); a family's instances share its weight evenly.")
     return (f"Weighting: each of the {len(insts)} instances weighs the same "
             f"({len(fams)} families; per-instance weighting).")
 
