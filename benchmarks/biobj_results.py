@@ -186,6 +186,11 @@ def _sig(d: Mapping[str, Any]) -> list[Mapping[str, Any]]:
     return [p for p in d["ranking"]["pairs"] if _num(p["p_holm"]) < d["alpha"]]
 
 
+def _weighed(rk: Mapping[str, Any]) -> str:
+    """How the ranking weighed the instances, as the data say (the report's ``weighting``)."""
+    return "each instance weighted equally" if rk.get("weighting") == "instance" else "each family weighted equally"
+
+
 def view_verdict(d: Mapping[str, Any], **_: str) -> str:
     rk = d["ranking"]
     best = _solvers(d)[0]
@@ -202,7 +207,7 @@ def view_verdict(d: Mapping[str, Any], **_: str) -> str:
     auc = d["ecdf_auc"]
     top = max(auc, key=lambda k: (auc[k], k))
     return (f"**{best} has the best mean rank ({f2(rk['mean_ranks'][best])}) of the final indicator "
-            f"difference over {n} instances in {fams} families (each family weighted equally); {t}{s}. "
+            f"difference over {n} instances in {fams} families ({_weighed(rk)}); {t}{s}. "
             f"Largest runtime-ECDF area: {top} ({auc[top]:.3f}).**")
 
 

@@ -339,3 +339,19 @@ def _third_party_reports(tmp_path, capsys, pids):
     err = [line for line in capsys.readouterr().err.splitlines() if "third-party-mo-broken" in line]
     assert err == ["WARNING: b: problem 'third-party-mo-broken': _variables() raised ValueError: injected; "
                    "reported without the plugin's extras"], err
+
+
+def test_the_biobj_verdict_says_the_weighting_its_data_used():
+    """The page's verdict on a ranking made with per-instance weighting must not say "each family
+    weighted equally". catches: that phrase written into the verdict whatever the data's
+    ``weighting`` (the ranking table's caption, from the data, would then contradict it)."""
+    import copy
+    from pathlib import Path
+
+    mod = _results_module()
+    root = Path(__file__).resolve().parent.parent
+    d = copy.deepcopy(mod.load_data(root)["pkm-biobj"])
+    assert "(each family weighted equally)" in mod.view_verdict(d)
+    d["ranking"]["weighting"] = "instance"
+    v = mod.view_verdict(d)
+    assert "(each instance weighted equally)" in v and "family weighted" not in v
