@@ -157,6 +157,22 @@ def _best(d: dict[str, float]) -> list[str]:
     return sorted(s for s, v in d.items() if v == top)
 
 
+#: the analysis's finest target precision (`pkmbench.analysis.core.FINEST_PRECISION`): medians
+#: closer than this times |f*| tie, as in the ranking (stdlib only here, so the value is repeated;
+#: tests/test_constrained_solvers.py checks that it equals the analysis's)
+TIE_PRECISION = 1e-6
+
+
+def _at_least_tied(row: dict[str, Any], local: list[str], glob: list[str]) -> bool:
+    """Whether the best local median is the best or within the tie distance of the best global one
+    (``TIE_PRECISION * |f*|``, or ``TIE_PRECISION`` with f* 0 or unknown: the ranking's rule)."""
+    best_local = min(_num(row["solvers"][n]["median"]) for n in local)
+    best_global = min(_num(row["solvers"][n]["median"]) for n in glob)
+    f = row.get("f_star")
+    tol = TIE_PRECISION * (abs(_num(f)) if f not in (None, "inf") and _num(f) != 0 else 1.0)
+    return best_local <= best_global + tol
+
+
 def render(s: dict[str, Any]) -> dict[str, str]:
     out: dict[str, str] = {}
     inst, fams = s["instances"], sorted({s["families"][i] for i in s["instances"]})
@@ -228,9 +244,7 @@ def render(s: dict[str, Any]) -> dict[str, str]:
                 + "." if any(ranked[0] in (p["a"], p["b"]) for p in sig)
                 else "no other solver has a Holm-adjusted p below 0.05 against it on these few blocks, "
                      "so the order is a tendency, not a finding.")]
-    wins = [i for i in inst
-            if min(_num(s["per_instance"][i]["solvers"][n]["median"]) for n in loc)
-            <= min(_num(s["per_instance"][i]["solvers"][n]["median"]) for n in s["solvers"]["global"])]
+    wins = [i for i in inst if _at_least_tied(s["per_instance"][i], loc, s["solvers"]["global"])]
     lines.append(f"* The local multistart solver's median is the best (or tied best) on {len(wins)} of "
                  f"{len(inst)} compared instances" + (f" ({', '.join(wins)})." if wins else "."))
     out["reading"] = "\n".join(lines) + "\n"

@@ -332,3 +332,22 @@ def test_pycma_writes_no_files(tmp_path, monkeypatch):
     cp = _run(PycmaAL(), HalfPlane(), 120)
     assert cp.nfev == 120 and np.isfinite(cp.fun)  # the Lagrangian was used: a feasible design found
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_local_vs_global_reading_ties_medians_as_the_ranking_does():
+    """f* = 2: a local median 1e-7 above the best global one is within 1e-6 |f*| (a tie for the
+    ranking) and counts as "the best (or tied best)"; 1e-3 above does not.
+
+    catches: the page's "best (or tied best)" compared exactly (<=), while the ranking it sits
+    beside ties medians closer than the finest target; a tie precision other than the analysis's."""
+    from pkmbench.analysis.core import FINEST_PRECISION
+
+    mod = _local_vs_global()
+    assert mod.TIE_PRECISION == FINEST_PRECISION
+
+    def row(local):
+        return {"f_star": 2.0, "solvers": {"L": {"median": local}, "G": {"median": 2.0}, "H": {"median": 3.0}}}
+
+    assert mod._at_least_tied(row(2.0 + 1e-7), ["L"], ["G", "H"])
+    assert not mod._at_least_tied(row(2.001), ["L"], ["G", "H"])
+    assert mod._at_least_tied(row(1.5), ["L"], ["G", "H"])
