@@ -104,15 +104,25 @@ def console_script(python: str = sys.executable) -> str:
     return str(path)
 
 
-def main_job(repeats: int, baseline: str | None = None
+def _job(suite: str | None) -> list[str]:
+    """`MAIN_JOB` with another suite (the same work on two versions whose suites were renamed:
+    0.2's ``pkm`` is 0.3's ``pkm-0.2``)."""
+    job = list(MAIN_JOB)
+    if suite:
+        job[job.index("--suite") + 1] = suite
+    return job
+
+
+def main_job(repeats: int, baseline: str | None = None, suite: str | None = None,
+             baseline_suite: str | None = None
              ) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
     """Wall and CPU seconds (user + system of the command's whole process tree) of the README's
     main job per variant, ``repeats`` each, interleaved."""
     import resource
 
-    scripts = {name: (console_script(), env) for name, env in MAIN_JOB_VARIANTS.items()}
+    scripts = {name: (console_script(), env, _job(suite)) for name, env in MAIN_JOB_VARIANTS.items()}
     if baseline:
-        scripts["baseline"] = (console_script(baseline), {})
+        scripts["baseline"] = (console_script(baseline), {}, _job(baseline_suite or suite))
     names = list(scripts)
     walls: dict[str, list[float]] = {n: [] for n in names}
     cpus: dict[str, list[float]] = {n: [] for n in names}
@@ -125,10 +135,10 @@ def main_job(repeats: int, baseline: str | None = None
         def once(name: str, tag: str) -> tuple[float, float]:
             cwd = Path(tmp) / tag
             cwd.mkdir()
-            script, extra = scripts[name]
+            script, extra, job = scripts[name]
             env = {**os.environ, **extra}
             c, t = children_cpu(), time.perf_counter()
-            proc = subprocess.run([script, *MAIN_JOB], cwd=cwd, env=env, capture_output=True, text=True)
+            proc = subprocess.run([script, *job], cwd=cwd, env=env, capture_output=True, text=True)
             wall, cpu = time.perf_counter() - t, children_cpu() - c
             if proc.returncode != 0:
                 raise SystemExit(f"{name}: exited {proc.returncode}:\n{proc.stderr[-2000:]}")
@@ -153,10 +163,13 @@ def load_average() -> str:
         return "unknown"
 
 
-def print_main_job(repeats: int, baseline: str | None = None) -> None:
-    print(f"the README's main job (pkmbench {' '.join(MAIN_JOB)}), {repeats} interleaved runs per "
-          f"variant; load average before: {load_average()} on {os.cpu_count()} cores")
-    walls, cpus = main_job(repeats, baseline)
+def print_main_job(repeats: int, baseline: str | None = None, suite: str | None = None,
+                   baseline_suite: str | None = None) -> None:
+    print(f"the README's main job (pkmbench {' '.join(_job(suite))}"
+          + (f"; the baseline with --suite {baseline_suite}" if baseline and baseline_suite else "")
+          + f"), {repeats} interleaved runs per variant; load average before: {load_average()} on "
+          f"{os.cpu_count()} cores")
+    walls, cpus = main_job(repeats, baseline, suite, baseline_suite)
     for what, data in (("wall", walls), ("CPU", cpus)):
         base = data["as shipped"]
         b = float(np.median(base))
@@ -266,12 +279,15 @@ def main() -> None:
     ap.add_argument("--main-job", type=int, default=0, metavar="N",
                     help="time the README's main job N times per variant (see above)")
     ap.add_argument("--only-main-job", action="store_true", help="with --main-job: nothing else")
+    ap.add_argument("--main-job-suite", default=None, help="with --main-job: another suite than pkm")
+    ap.add_argument("--baseline-suite", default=None,
+                    help="with --main-job: the baseline's suite (0.2's pkm is 0.3's pkm-0.2)")
     args = ap.parse_args()
     info = machine_info()
     print(f"machine: {info['cpu']}, {os.cpu_count()} cores, Python {info['python']}, "
           f"numpy {np.__version__}, {platform.platform()}")
     if args.main_job:
-        print_main_job(args.main_job, args.baseline_python)
+        print_main_job(args.main_job, args.baseline_python, args.main_job_suite, args.baseline_suite)
         if args.only_main_job:
             return
     for n in (30, 1000):
