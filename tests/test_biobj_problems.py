@@ -150,7 +150,7 @@ def test_thinning_keeps_the_hypervolume_within_its_tolerance_and_the_kept_points
     """thin_hv on a hand-worked front and on a dense random front, checked with moocore's hypervolume.
 
     Hand-worked: ideal (0, 0), nadir (1, 1), front (0, 1), (0.1, 0.5), (0.5, 0.45), (0.55, 0.1), (1, 0):
-    exclusive contributions 0.5 * 0.5 = 0.25, 0.05 * 0.05 = 0.0025, 0.45 * 0.35 = 0.1575; tolerance
+    exclusive contributions 0.4 * 0.5 = 0.2, 0.05 * 0.05 = 0.0025, 0.45 * 0.35 = 0.1575; tolerance
     0.006 (half of it, 0.003, may be spent) drops only (0.5, 0.45); with (0.5, 0.45) kept nothing drops.
     Random: 3,000 points on a convex front, tolerance 1e-6: the loss is <= 1e-6, the kept rows and the
     extremes stay, and many points are dropped.
