@@ -6,6 +6,7 @@ import errno
 import json
 import math
 import sys
+from dataclasses import dataclass
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -375,19 +376,23 @@ def eval_cmd(problem: str, param: tuple[str, ...], as_json: bool, x: tuple[str, 
     """Evaluate one design: objective, feasibility, violation and diagnostics."""
     from ..data.schema import json_safe
 
-    p = get_problem(problem, **_params(param))
+    from ..run.plan import builtin, plugin_call
+
     values = []
     for v in x:
         try:
             values.append(float(v))
         except ValueError:
             raise ConfigError(f"design value {v!r} is not a number") from None
-    d = p.diagnostics(values)  # checks the design's length
+    kw = _params(param)
+    # plugin code: a third-party problem is built and evaluated in an isolated child
+    p, d = plugin_call(_evaluate_one, problem, kw, values, trusted=builtin(problems.get(problem)),
+                       what=f"problem {problem!r}", hook="evaluate")
     if as_json:
         click.echo(json.dumps(json_safe({"problem": problem, "params": p.params, **d})))
         return
-    for v, val in zip(p.variables, d["x"]):
-        click.echo(f"{v.name:>12} = {val:.10g} {v.unit}")
+    for (vname, unit), val in zip(p.variables, d["x"]):
+        click.echo(f"{vname:>12} = {val:.10g} {unit}")
     for key, val in d.items():
         if key == "box":
             click.echo(f"{'outside box':>12} : " + "; ".join(val))
@@ -466,13 +471,35 @@ def study(problem: str, name: str | None, param: tuple[str, ...], arg: tuple[str
         raise UnknownNameError(f"study of {problem}", name, studies)
     st = studies[name]
     args = _p.resolve(st.args, _params(arg, "--arg"), f"study {name!r}")
-    prob = cls(**_params(param))
     outdir = Path(out)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ConfigError(f"--out {out!r} is not writable: {e.strerror or e}") from None
-    click.echo(st.run(prob, outdir, **args))
+    from ..run.plan import builtin, plugin_call
+
+    # plugin code: a third-party study runs in an isolated child (one line if it crashes)
+    click.echo(plugin_call(_run_study, problem, _params(param), name, args, str(outdir),
+                           trusted=builtin(cls), what=f"problem {problem!r}", hook=f"study {name!r}"))
+
+
+def _evaluate_one(problem: str, params: dict[str, Any], values: list[float]) -> tuple[Any, dict[str, Any]]:
+    """``pkmbench eval``'s plugin part: the problem (as what the output needs of it) and its diagnostics."""
+    p = get_problem(problem, **params)
+    d = p.diagnostics(values)  # checks the design's length
+    return _EvalFacts(dict(p.params), tuple((v.name, v.unit) for v in p.variables)), d
+
+
+@dataclass(frozen=True)
+class _EvalFacts:
+    params: dict[str, Any]
+    variables: tuple[tuple[str, str], ...]
+
+
+def _run_study(problem: str, params: dict[str, Any], name: str, args: dict[str, Any], out: str) -> str:
+    """``pkmbench study``'s plugin part: build the problem, run the study, return its summary text."""
+    cls = problems.get(problem)
+    return str(cls.studies[name].run(cls(**params), Path(out), **args))
 
 
 def _plugin_commands() -> None:
