@@ -131,6 +131,26 @@ def test_each_fault_fails_alone_with_a_clear_message(outcomes, kind):
             assert words in rec["message"], (fault, rec["message"])
 
 
+@pytest.mark.parametrize("kind", ["jobs1", "jobs2", "dask"])
+def test_a_failed_run_keeps_the_evaluations_it_used(outcomes, kind):
+    """Every faulty run committed its fault after its first batch of 5 designs (nit-*: returned then):
+    its record says so, however the run ended, under every executor, Dask's launcher's forked runs
+    included.
+
+    catches (fails on the code before the shared counter): a run killed by a signal (segfault,
+    sigkill), one that exits (exit0) or hangs past the timeout, and one whose BaseException escapes
+    the runner (keyboard, baseexc, sysexit3), all recorded with nfev 0; a count published before the
+    batch is counted (4 or 0) or not at all."""
+    specs, out = outcomes
+    for spec in specs:
+        fault = spec.options.get("fault", "none")
+        if spec.problem != "fault-sphere" or fault == "none":
+            continue
+        rec = out[kind][spec.run_id]
+        assert rec["status"] == "failed"
+        assert rec["nfev"] == 5, (fault, rec["nfev"], rec["message"])
+
+
 def test_the_same_fault_gives_the_same_record_under_every_executor(outcomes):
     specs, out = outcomes
     keys = ("status", "stop_reason", "message", "nfev", "fun", "x", "trace")

@@ -25,7 +25,7 @@ class Ledger:
     """
 
     __slots__ = ("budget", "nfev", "ncalls", "objective_s", "trace", "x", "fun", "x_least", "v_least",
-                 "exhausted", "error", "late", "front")
+                 "exhausted", "error", "late", "front", "sink")
 
     def __init__(self, budget: int | None) -> None:
         self.budget = budget
@@ -42,6 +42,10 @@ class Ledger:
         self.late = 0  # calls refused after the budget stop
         #: multi-objective runs: the anytime archive (with COCO's indicator when the front is known)
         self.front: Any = None
+        #: where the count is published after each batch (an object with an integer ``value``, e.g.
+        #: a ``multiprocessing.RawValue('q')`` the parent of an isolated run reads when the run dies
+        #: without a record); set by the runner (`pkmbench.run.runner.publish_nfev`), None otherwise
+        self.sink: Any = None
 
     @property
     def archive(self) -> Any:
@@ -199,6 +203,8 @@ class CountedProblem:
         except Exception as e:
             led.objective_s += _clock() - t0
             led.nfev += len(X)  # the model ran on them: they were paid for
+            if led.sink is not None:
+                led.sink.value = led.nfev
             if led.error is None:
                 led.error = e
             raise
@@ -208,6 +214,9 @@ class CountedProblem:
             _record(led, X, ev)
         else:
             _record_front(led, X, ev)
+        sink = led.sink
+        if sink is not None:  # one store into shared memory: the count survives the run's death
+            sink.value = led.nfev
         if over:
             led.exhausted = True
             raise BudgetExhausted(f"budget of {budget} evaluations used up")

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -16,7 +18,8 @@ from .counting import CountedProblem, Ledger, ledger
 from .plan import RunSpec
 from .versions import current_versions
 
-__all__ = ["GLOBAL_RNG_KEY", "execute", "failed_record", "run_benchmark", "seed_global_rngs"]
+__all__ = ["GLOBAL_RNG_KEY", "ONE_THREAD_ENV", "execute", "failed_record", "one_thread", "publish_nfev",
+           "run_benchmark", "seed_global_rngs", "single_threaded_environ"]
 
 #: the last spawn-key word of the seed sequence the process-global random states are seeded from
 GLOBAL_RNG_KEY = 0x676C6F62  # "glob": no solver spawns that many children of its run's sequence
@@ -86,13 +89,63 @@ def _false_claim(out: Mapping[str, Any], led: Ledger, solver: str) -> str:
     return ""
 
 
-def _one_thread() -> Any:
-    """Limit BLAS/OpenMP thread pools to one thread for a run (threadpoolctl), wherever it executes:
-    a multithreaded BLAS sums in another order, and a solver sensitive to rounding (SLSQP) would
-    then give another record in-process than in the isolated child."""
+#: the environment variables that size the BLAS/OpenMP thread pools of a library when it is *loaded*
+ONE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
+
+
+@contextmanager
+def single_threaded_environ() -> Iterator[None]:
+    """Set `ONE_THREAD_ENV` to ``"1"`` in this process's environment for the block (then restore it).
+
+    threadpoolctl limits only the libraries loaded when it is called; a library loaded later
+    (scipy's own OpenBLAS, which numba's compiler loads when a kernel is first compiled, in a
+    plugin's ``warm()`` or a run's first call) sizes its pool from these variables, read when it
+    loads (``os.environ`` writes through to the C environment): with them it starts with one
+    thread too. The executors hold it while plugins are warmed and runs forked; `one_thread`
+    holds it during each run.
+    """
+    old = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
+    os.environ.update({k: "1" for k in ONE_THREAD_ENV})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """BLAS/OpenMP pools of one thread for a run, wherever it executes (every executor runs it).
+
+    A multithreaded BLAS sums in another order, and a solver sensitive to rounding (SLSQP's QP)
+    would then give another record in one process than in another (scipy-slsqp on crc-eai at 2,000
+    evaluations: 0.9957027941 with one thread, 0.9957028440 with two). So: threadpoolctl's limit on
+    every library loaded by now (the plugins' ``warm()`` has run), and `single_threaded_environ` for
+    the libraries loaded during the run.
+    """
     from threadpoolctl import threadpool_limits  # imported by the executors before forking anyway
 
-    return threadpool_limits(limits=1)
+    with single_threaded_environ(), threadpool_limits(limits=1):
+        yield
+
+
+_nfev_sink: Any = None  # this process's `publish_nfev` target (an isolated run's child)
+
+
+def publish_nfev(sink: Any) -> None:
+    """Have every later `execute` in this process publish its evaluation count to ``sink``.
+
+    ``sink`` is an object with an integer ``value`` attribute, shared with the process that
+    watches the run (a ``multiprocessing.RawValue('q')`` created before the fork): the counted
+    problem stores its count there after each batch (one store, no lock: a single writer), so
+    that a run which dies, hangs or sends no readable record is still recorded with the
+    evaluations it used (`failed_record`'s ``nfev``). None stops publishing.
+    """
+    global _nfev_sink
+    _nfev_sink = sink
 
 
 def seed_global_rngs(spec: RunSpec) -> None:
@@ -130,11 +183,12 @@ def execute(spec: RunSpec, problem: Any = None, solver: Any = None) -> dict[str,
         return failed_record(spec, _error_text(e), _tb_summary(e))
     counted = CountedProblem(problem, spec.budget)
     led = ledger(counted)
+    led.sink = _nfev_sink
     seen_before = getattr(problem, "evaluated", 0)
     status, stop, message, tb, nit, claim = "ok", "converged", "", "", None, ""
     budget_text = f"stopped at the evaluation budget ({spec.budget})"
     try:
-        with _one_thread():  # BLAS/OpenMP pools as every executor runs them: the record never depends on it
+        with one_thread():  # BLAS/OpenMP pools as every executor runs them: the record never depends on it
             out = solver.minimize(counted, spec.budget, spec.rng())
         if out is None:
             out = {}

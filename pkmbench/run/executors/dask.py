@@ -16,7 +16,8 @@ from typing import Any
 
 from ...errors import ConfigError, PkmbenchError
 from ..plan import RunSpec
-from .isolation import Task, _failed, sigterm_raises, timeout_message
+from .hooks import check_interrupt, deferred_signals, honour_signals
+from .isolation import Task, _failed, timeout_message
 from .launcher import run_on_worker
 from .local import Plugin, by_name
 
@@ -107,7 +108,9 @@ class DaskExecutor:
 
     A lost worker. A task whose worker dies anyway (a run that kills it, the
     out-of-memory killer) is recorded as failed ("the Dask worker running this run was
-    lost") and never run again: the cluster pkmbench starts has
+    lost", with ``nfev`` 0: the run's evaluation count died with the worker's launcher;
+    a run that dies or times out under a living launcher keeps its count, as locally) and
+    never run again: the cluster pkmbench starts has
     ``distributed.scheduler.allowed-failures = 0`` on its scheduler, and on any cluster
     a task that the scheduler reschedules finds that it started before and fails at
     once (`_guarded`), so such a run costs one worker restart, not ``allowed-failures
@@ -118,10 +121,15 @@ class DaskExecutor:
     30 s``: its worker is stuck) is cancelled, its worker restarted (so the cluster is
     not poisoned), and the run recorded as timed out.
 
-    Interruption. When the client stops early (Ctrl-C, SIGTERM, a store error), its
-    futures are cancelled and the isolated runs they were executing are killed on the
-    workers, so an interrupted benchmark leaves no run occupying a worker of a shared
-    cluster.
+    Interruption. Signals are handled as by the local executors (`honour_signals`,
+    `deferred_signals`): SIGINT and SIGTERM only set a flag, honoured at the wait loop's
+    next check (`check_interrupt`, within ``poll`` seconds) as `KeyboardInterrupt` /
+    `Terminated`, never in the middle of a Dask call or of a record being stored. When the
+    client stops early (a signal, a store error), its futures are cancelled and the isolated
+    runs they were executing are killed on the workers, so an interrupted benchmark leaves no
+    run occupying a worker of a shared cluster. Those runs are found through ``/proc`` (the
+    children of the worker thread's launcher): Linux only; elsewhere the futures are
+    cancelled but a run already forked goes on until it ends or hits its timeout.
 
     No worker left. When the scheduler has had no worker for ``no_worker_wait`` seconds
     while runs are pending (all gone, or none ever connected), the benchmark stops with `WorkersGone` (one line; the runs
@@ -178,7 +186,10 @@ class DaskExecutor:
         old_level = quiet.level
         quiet.setLevel(logging.CRITICAL)  # the failed record carries the reason
         try:
-            with sigterm_raises():
+            # as the local executors: SIGINT/SIGTERM only set a flag, honoured at the loop's safe points
+            # (`check_interrupt`: at most `poll` s later), never in the middle of a Dask call or of the
+            # storing of a record; the cleanup below then runs without being interrupted itself
+            with honour_signals(), deferred_signals():
                 cluster = None
                 if self.scheduler:
                     try:
@@ -193,6 +204,7 @@ class DaskExecutor:
                                                scheduler_kwargs={"allowed_failures": 0})
                     client = Client(cluster)
                 try:
+                    check_interrupt()  # a signal while the cluster started
                     yield from self._drive(client, cluster, task, specs)
                 finally:  # the client first (no more requests), then the workers, then the scheduler
                     for end in (client, cluster):
@@ -241,6 +253,7 @@ class DaskExecutor:
         no_worker_since: float | None = None
         try:
             while futures:
+                check_interrupt()  # a safe point: no record half-stored, no task half-submitted
                 left = self.poll
                 if grace is not None:
                     left = max(0.05, min(min(t0 for _, t0, _ in futures.values()) + grace - time.monotonic(),
@@ -296,7 +309,8 @@ class DaskExecutor:
                         where = self.scheduler or "the local cluster"
                         raise WorkersGone(
                             f"no Dask worker has been connected to {where} for {self.no_worker_wait:g} s; "
-                            f"{len(futures)} runs in flight are not stored; the stored runs are kept: "
+                            f"{_runs(len(futures))} in flight {'is' if len(futures) == 1 else 'are'} "
+                            "not stored; the stored runs are kept: "
                             "run the same command again to resume once workers are back")
         finally:
             if futures:  # interrupted, stopped or abandoned: leave nothing running on the cluster
@@ -327,6 +341,10 @@ class DaskExecutor:
         except Exception:  # a worker that cannot be restarted is the cluster's to replace
             pass
         return victims
+
+
+def _runs(n: int) -> str:
+    return f"{n} run" if n == 1 else f"{n} runs"
 
 
 def _one_line(e: BaseException) -> str:

@@ -50,7 +50,7 @@ from .hooks import (HOOKS, Terminated, _drain_wakeups, _enter_child, _pidfd, _wa
                     deferred_signals, die_with_parent, end_descendants, honour_signals, hook_stage,
                     kill_tree, pending_interrupt, signal_session)
 from ..plan import RunSpec
-from ..runner import failed_record, seed_global_rngs
+from ..runner import failed_record, publish_nfev, seed_global_rngs, single_threaded_environ
 
 __all__ = ["Terminated", "become_subreaper", "call_isolated", "check_interrupt", "children_of",
            "clear_interrupt", "deferred_signals", "die_with_parent", "end_descendants", "honour_signals",
@@ -83,8 +83,8 @@ def limited_task(task: Task, spec: RunSpec) -> dict[str, Any]:
 
 
 def _failed(spec: RunSpec, message: str, tb: str = "", stop_reason: str = "failed",
-            wall_s: float = 0.0) -> dict[str, Any]:
-    return failed_record(spec, message, tb, stop_reason=stop_reason, wall_s=wall_s)
+            wall_s: float = 0.0, nfev: int = 0) -> dict[str, Any]:
+    return failed_record(spec, message, tb, stop_reason=stop_reason, wall_s=wall_s, nfev=nfev)
 
 
 def timeout_message(timeout: float) -> str:
@@ -108,7 +108,7 @@ def describe_exit(exitcode: int | None) -> str:
 # -- the child process ---------------------------------------------------------
 
 def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
-                parent_pid: int | None) -> None:
+                parent_pid: int | None, count: Any = None) -> None:
     # parent_pid is given for forked children only; they inherit the parent's BLAS/OpenMP
     # limit of one thread (set once in `run_children`: ~20 ms less per run)
     try:
@@ -116,20 +116,26 @@ def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
     except OSError:
         pass
     _enter_child(parent_pid, memory_mb)
+    publish_nfev(count)  # the counted problem publishes its count there: the parent reads it if we die
+
+    def used() -> int:
+        return 0 if count is None else int(count.value)
+
     try:
         seed_global_rngs(spec)  # before any plugin code: the global random states of the run
         rec = task(spec) if parent_pid is not None else limited_task(task, spec)
     except BaseException as e:  # noqa: BLE001 - anything that escapes the runner becomes a record
-        rec = _failed(spec, _describe_exception(e), _tb_summary(e))
+        rec = _failed(spec, _describe_exception(e), _tb_summary(e), nfev=used())
     if not isinstance(rec, dict):
-        rec = _failed(spec, f"the run's task returned {type(rec).__name__}, not a record")
+        rec = _failed(spec, f"the run's task returned {type(rec).__name__}, not a record", nfev=used())
     if memory_mb is not None and rec.get("status") != "ok" and "MemoryError" in str(rec.get("message")):
         rec["message"] = f"{rec['message']} (memory limit {memory_mb} MB)"
     end_descendants()  # the run is over: what it started (in any session) goes with it
     try:
         conn.send(rec)
     except Exception as e:  # an unpicklable record
-        conn.send(_failed(spec, f"the run's record could not be sent back: {type(e).__name__}: {e}"))
+        conn.send(_failed(spec, f"the run's record could not be sent back: {type(e).__name__}: {e}",
+                          nfev=used()))
     conn.close()
     for stream in (sys.stdout, sys.stderr):
         try:
@@ -148,8 +154,12 @@ class _Child:
         self.forked = ctx.get_start_method() == "fork"
         recv, send = ctx.Pipe(duplex=False)
         self.conn = recv
+        # the run's evaluation count, published by its counted problem after each batch (shared
+        # memory made before the fork): what a run that dies without a record is recorded with
+        self.count = ctx.RawValue("q", 0)
         self.proc = ctx.Process(target=_child_main, daemon=False,
-                                args=(send, task, spec, memory_mb, os.getpid() if self.forked else None))
+                                args=(send, task, spec, memory_mb, os.getpid() if self.forked else None,
+                                      self.count))
         with _hooks._status_lock:  # start() polls the other children of this process (see _status_lock)
             self.proc.start()
         send.close()
@@ -176,8 +186,14 @@ class _Child:
         except (EOFError, OSError):
             return None
         except Exception as e:  # a record that does not unpickle
-            return _failed(self.spec, f"the run's record could not be received: {type(e).__name__}: {e}")
+            return _failed(self.spec, f"the run's record could not be received: {type(e).__name__}: {e}",
+                           nfev=self.nfev)
         return None
+
+    @property
+    def nfev(self) -> int:
+        """The evaluations the run's counted problem has published so far."""
+        return int(self.count.value)
 
     def _exitcode(self) -> int | None:
         """The process's exit code, None while it runs (never blocks; reads under the lock; reaps)."""
@@ -217,7 +233,7 @@ class _Child:
                 pass
         code = self._reap()
         if rec is None:
-            rec = _failed(self.spec, describe_exit(code))
+            rec = _failed(self.spec, describe_exit(code), nfev=self.nfev)
         self._close_handles()
         return rec
 
@@ -288,6 +304,8 @@ def run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, time
 
     deferred = deferred_signals()  # a signal during a fork or a wait only sets the flag
     deferred.__enter__()
+    environ = single_threaded_environ()  # a BLAS loaded by a warm-up here or in a run: one thread
+    environ.__enter__()
     try:
         while True:
             check_interrupt()  # a safe point: nothing half-started
@@ -309,7 +327,8 @@ def run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, time
                     running.remove(child)
                     child.close()
                     received.append((child, _failed(child.spec, timeout_message(timeout),
-                                                    stop_reason="timeout", wall_s=timeout)))
+                                                    stop_reason="timeout", wall_s=timeout,
+                                                    nfev=child.nfev)))
             # the next runs start before the finished ones are reaped and their records
             # stored, so that this process's share of a run overlaps the next one
             try:
@@ -321,6 +340,7 @@ def run_children(ctx: Any, task: Task, specs: Iterable[RunSpec], jobs: int, time
     finally:
         for child in running + [c for c, _ in received]:
             child.close()
+        environ.__exit__(None, None, None)
         deferred.__exit__(None, None, None)
         if limits is not None:
             limits.restore_original_limits()

@@ -10,7 +10,8 @@ the local executor. A plugin the launcher has not warmed yet (a long-lived clust
 given another benchmark) is warmed when its first run arrives, in the same launcher.
 
 A launcher that dies (killed, or crashed by a plugin's ``warm``) is noticed when its
-channel reaches end-of-file: the next run starts a new one, warmed again; one whose
+channel reaches end-of-file: the next run starts a new one, warmed again (a run it had
+acknowledged with ``("started",)`` is a failed record, never run twice); one whose
 warm-up crashes or outlasts the run's timeout is replaced by a launcher that warms
 nothing. A launcher dies with the worker thread that started it (``PR_SET_PDEATHSIG``)
 and, when idle, as soon as its channel closes; its runs die with it.
@@ -34,17 +35,21 @@ from multiprocessing.connection import wait
 from typing import Any
 
 from ..plan import RunSpec
-from ..runner import failed_record
+from ..runner import ONE_THREAD_ENV, failed_record
 from .isolation import Task, die_with_parent, run_isolated
 from .local import by_name, spec_plugins, warm_plugins
 
-__all__ = ["Launcher", "LauncherLost", "run_on_worker"]
+__all__ = ["Launcher", "LauncherLost", "RunLauncherDied", "run_on_worker"]
 
 _HEADER = struct.Struct("!Q")
 
 
 class LauncherLost(Exception):
     """The launcher process ended (or stopped answering) before it replied."""
+
+
+class RunLauncherDied(LauncherLost):
+    """The launcher ended after it had started a run (which is then a failed record, not rerun)."""
 
 
 class _Channel:
@@ -104,6 +109,7 @@ def main(fd: int, parent_pid: int) -> None:
             ch.send(("ok", os.getpid()))
         elif op == "run":
             _, task, spec, timeout, memory_mb = msg
+            ch.send(("started",))  # from now on the run may have evaluated: never attempted again
             ch.send(("record", run_isolated(task, spec, timeout, memory_mb, context=ctx)))
     os._exit(0)  # nothing of the plugins' to tear down or join
 
@@ -127,8 +133,10 @@ class Launcher:
         self.warmed: set[str] = set()  # the `by_name` keys warmed in the launcher
         mine, theirs = socket.socketpair()
         try:
+            # BLAS/OpenMP pools of one thread in every library the launcher and its runs load
+            env = {**os.environ, **{k: "1" for k in ONE_THREAD_ENV}}
             self.proc = subprocess.Popen([sys.executable, "-c", _START, str(theirs.fileno()), str(os.getpid())],
-                                         pass_fds=[theirs.fileno()], stdin=subprocess.DEVNULL)
+                                         pass_fds=[theirs.fileno()], stdin=subprocess.DEVNULL, env=env)
         except BaseException:
             mine.close()
             raise
@@ -152,6 +160,13 @@ class Launcher:
         """Send ``msg`` and return the reply; `LauncherLost` if the launcher ends or exceeds ``timeout``."""
         try:
             self.ch.send(msg)
+        except (EOFError, OSError) as e:
+            raise LauncherLost(f"{type(e).__name__}: {e}") from None
+        return self.reply(timeout)
+
+    def reply(self, timeout: float | None = None) -> Any:
+        """The launcher's next message; `LauncherLost` if it ends first or exceeds ``timeout``."""
+        try:
             if not wait([self.ch], timeout):
                 raise LauncherLost(f"no answer within {timeout:g} s")
             return self.ch.recv()
@@ -166,8 +181,19 @@ class Launcher:
         self.warmed.update(missing)
 
     def run(self, task: Task, spec: RunSpec, timeout: float | None, memory_mb: int | None) -> dict[str, Any]:
-        """One isolated run, forked from the launcher; its record."""
-        return self.call(("run", task, spec, timeout, memory_mb))[1]
+        """One isolated run, forked from the launcher; its record.
+
+        `LauncherLost` if the launcher ends before it replied ``("started",)`` (the run never
+        began: it may be attempted again), `RunLauncherDied` if it ends after (the run may have
+        evaluated, or killed the launcher itself: never attempted again).
+        """
+        started = self.call(("run", task, spec, timeout, memory_mb))
+        if started != ("started",):
+            raise LauncherLost(f"the launcher replied {started!r} to a run, not ('started',)")
+        try:
+            return self.reply()[1]
+        except LauncherLost as e:
+            raise RunLauncherDied(str(e)) from None
 
     def close(self) -> None:
         """End the launcher (and so the runs it started) and reap it."""
@@ -203,8 +229,12 @@ def run_on_worker(task: Task, spec: RunSpec, timeout: float | None, memory_mb: i
 
     ``plugins`` (the benchmark's problems and solvers, sent with every task) and the
     spec's own are warmed in the launcher first, each plugin name once, so that no run
-    times an import or a compilation. A launcher that dies during the run is replaced
-    and the run made once more there; a second death is the run's failed record.
+    times an import or a compilation. The launcher replies ``("started",)`` when it receives
+    the run: a launcher lost before that reply (it died between runs) is replaced and the run
+    sent once more; one lost after it is the run's failed record, never a second attempt
+    (a run that kills its launcher runs once). Such a record has ``nfev`` 0: the run's
+    evaluation count lives in the launcher, which is gone (a run that dies under a living
+    launcher keeps its count, as under the local executor).
     """
     wanted = {**by_name(plugins), **by_name(spec_plugins(spec))}
     for attempt in (1, 2):
@@ -222,8 +252,13 @@ def run_on_worker(task: Task, spec: RunSpec, timeout: float | None, memory_mb: i
                 return failed_record(spec, f"the run launcher on the Dask worker could not be started: {e}")
         try:
             return la.run(task, spec, timeout, memory_mb)
-        except LauncherLost as e:
+        except RunLauncherDied as e:  # the run had started: it is not made again
+            _discard()
+            return failed_record(spec, f"the run launcher on the Dask worker died during the run ({e}); "
+                                       "not retried")
+        except LauncherLost as e:  # before the run started: once more, from a new launcher
             _discard()
             if attempt == 2:
-                return failed_record(spec, f"the run launcher on the Dask worker died during the run ({e})")
+                return failed_record(spec, f"the run launcher on the Dask worker was lost twice before "
+                                           f"the run started ({e})")
     raise AssertionError("unreachable")

@@ -15,7 +15,7 @@ from typing import Any
 from ...plugin.globalrng import preserved_global_rng
 from ...plugin.registry import get_problem, get_solver
 from ..plan import RunSpec
-from ..runner import seed_global_rngs
+from ..runner import seed_global_rngs, single_threaded_environ
 from .isolation import (Task, become_subreaper, check_interrupt, children_of, end_descendants, honour_signals,
                         local_context, run_children)
 
@@ -140,8 +140,10 @@ class _WarmsHere:
         return self._warmed_set
 
     def warm(self, plugins: Iterable[Plugin]) -> None:
-        """Warm each plugin the coming runs use, once, in this process (see `warm_plugin`)."""
-        warm_plugins(plugins, self._warmed)
+        """Warm each plugin the coming runs use, once, in this process (see `warm_plugin`); a BLAS
+        library a warm-up loads (numba's compiler loads scipy's) starts with one thread."""
+        with single_threaded_environ():
+            warm_plugins(plugins, self._warmed)
 
 
 class SerialExecutor(_WarmsHere):
