@@ -195,3 +195,33 @@ def test_an_unusable_scheduler_address_is_one_line_and_exit_2_before_anything_is
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"pkmbench: error: --scheduler '{address}': {words}"), err
     assert not out.exists()
+
+
+def test_a_run_that_kills_its_launcher_runs_once_and_is_one_failed_record(tmp_path, monkeypatch):
+    """A run that kills the run launcher it was forked from (the Dask task's side, in this thread,
+    no cluster needed) is one failed record saying so, and runs once: the launcher acknowledged the
+    run ("started") before forking it, so its death is the run's end, not a lost launcher to retry.
+    The next run gets a new launcher and succeeds.
+
+    catches (fails on the code before the acknowledgement): a launcher death during a run retried
+    as if the launcher had died between runs (the run ran twice, killing two launchers)."""
+    from conftest import installed_plugins
+    from pkmbench.run.executors import launcher
+    from test_faults import FAULTPLUGINS, _specs as fault_specs
+
+    mark = tmp_path / "starts"
+    monkeypatch.setenv("FAULTPLUG_MARK", str(mark))
+    with installed_plugins(FAULTPLUGINS, ("faultplug",)):
+        launcher._discard()  # a launcher of this thread's own, started with the variable above
+        try:
+            (spec,) = fault_specs("fault-sphere", "fault-launcher-killer", seeds=1)
+            rec = launcher.run_on_worker(execute, spec, 20.0, None)
+            (ok,) = fault_specs("fault-sphere", "fault-solver", seeds=1)
+            after = launcher.run_on_worker(execute, ok, 20.0, None)
+        finally:
+            launcher._discard()
+    assert len(mark.read_text().split()) == 1  # the run started once
+    assert rec["status"] == "failed" and rec["nfev"] == 0
+    assert "the run launcher on the Dask worker died during the run" in rec["message"]
+    assert "not retried" in rec["message"]
+    assert after["status"] == "ok" and after["nfev"] == 20

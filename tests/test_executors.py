@@ -65,13 +65,18 @@ def _builtin_solvers():
                   and n not in CONSTRAINED)
 
 
-#: the multistart constrained solvers: their records differed between executors in one run of this
-#: test (scipy-slsqp on crc-eai: fun 1.0324 against 1.0100), and a fresh process gave either value
-#: depending on whether numba compiled a kernel during the run or loaded it from its cache; suspected:
-#: loading the compiler changes a process-wide floating-point mode (flush-to-zero). Left out until
-#: explained (see the session note); SLSQP's path amplifies last-bit differences
-CONSTRAINED = {"scipy-slsqp", "scipy-trust-constr", "scipy-cobyqa", "scipy-cobyla", "nlopt-slsqp",
-               "nlopt-ccsaq", "nlopt-cobyla", "nlopt-auglag", "nlopt-isres", "pycma-al"}
+#: solvers left out of the identity test: none. The multistart constrained ones (scipy-slsqp, ...) were
+#: left out while their records differed between executors (scipy-slsqp on crc-eai: fun 1.0324 against
+#: 1.0100): scipy's own OpenBLAS, loaded by numba's compiler after the runner's threadpool_limits(1),
+#: ran two threads when a kernel was compiled during the run (`pkmbench.run.runner.one_thread` now
+#: starts every library loaded later with one thread; test_a_blas_library_loaded_during_a_run_has_one_thread)
+CONSTRAINED: set[str] = set()
+#: the constrained solvers that are slow per run (their local solves; up to 2 s at 240 evaluations
+#: under load): one start each (a local solve from its first evaluations on, the part whose BLAS
+#: sums differed), fewer evaluations still for the two slowest
+LOCAL_SOLVERS = ("scipy-slsqp", "scipy-trust-constr", "scipy-cobyqa", "scipy-cobyla", "nlopt-slsqp",
+                 "nlopt-ccsaq", "nlopt-cobyla", "nlopt-auglag")
+SLOWEST = {"scipy-cobyqa": 40, "nlopt-ccsaq": 40}
 
 
 @contextmanager
@@ -113,10 +118,15 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
     from distributed import LocalCluster
 
     builtins = _builtin_solvers()
-    assert len(builtins) >= 11
+    assert len(builtins) >= 21
     # NGOpt at half the budget (its metamodel makes it 2 s at 240 evaluations, the others 0.02 to 0.3 s)
     slow = "nevergrad-ngopt"
-    specs = (_specs("crc-eai", [s for s in builtins if s != slow], 1, 240) + _specs("crc-eai", [slow], 1, 120)
+    local = [s for s in builtins if s in LOCAL_SOLVERS]
+    assert len(local) == len(LOCAL_SOLVERS)  # the constrained multistart solvers are covered
+    one_start = {s: {"starts": 1} for s in local}
+    specs = (_specs("crc-eai", [s for s in builtins if s != slow and s not in local], 1, 240)
+             + _specs("crc-eai", [slow], 1, 120)
+             + [sp for s in local for sp in _specs("crc-eai", [s], 1, SLOWEST.get(s, 120), {s: one_start[s]})]
              + _specs("toy-sphere", ["toy-random"], 3, 60))
     sample = [s for s in specs if s.solver in ("toy-random", "paper-nms", "scipy-de")]
     assert len(sample) == 5
@@ -472,3 +482,59 @@ def test_a_run_leaves_no_process_behind_when_it_ends_normally(toy, jobs):
     timeout or crash, a group kill skipped for runs that sent their record."""
     specs = _specs("toy-sphere", ["toy-random"], 3, 20)
     leftovers_die([rec for _, rec in ProcessExecutor(jobs).run(forking_task, specs)])
+
+
+_BLAS_LOADED_IN_A_RUN = textwrap.dedent('''
+    import json, os, sys
+    import numpy as np
+    from threadpoolctl import threadpool_info
+    from pkmbench import Problem, Solver, Variable
+    from pkmbench.run import execute
+    from pkmbench.run.plan import RunSpec
+
+    class Sphere(Problem):
+        name = "blas-sphere"
+        description = "sphere"
+        parameters = {}
+        def _variables(self):
+            return [Variable("x0", -1.0, 1.0), Variable("x1", -1.0, 1.0)]
+        def _evaluate(self, X):
+            return (X ** 2).sum(axis=1), np.zeros(len(X))
+
+    class LoadsBlas(Solver):
+        """Loads a BLAS library during its run (as numba's compiler loads scipy's), says its threads."""
+        name = "blas-loader"
+        description = "loads scipy.linalg in its run"
+        options = {}
+        def _minimize(self, problem, budget, rng):
+            problem.evaluate(np.zeros((1, 2)))
+            before = {i["filepath"] for i in threadpool_info()}
+            import scipy.linalg  # noqa: F401
+            new = [i for i in threadpool_info() if i["filepath"] not in before]
+            return {"nit": 1, "message": json.dumps([[i["filepath"], i["num_threads"]] for i in new])}
+
+    spec = RunSpec("blas-sphere", "blas-sphere", {}, "blas-loader", {}, 0, 1, 1)
+    rec = execute(spec, Sphere(), LoadsBlas())
+    print(json.dumps({"loaded": json.loads(rec["message"]) if rec["status"] == "ok" else rec["message"],
+                      "env": os.environ.get("OPENBLAS_NUM_THREADS")}))
+''')
+
+
+def test_a_blas_library_loaded_during_a_run_has_one_thread():
+    """A BLAS library that a run loads after the runner's threadpool_limits(1) (numba's compiler
+    loads scipy's own OpenBLAS when it compiles a kernel, in a warm() or a run's first call) starts
+    with one thread, even with OPENBLAS_NUM_THREADS=2 in the user's environment, and that
+    environment is the user's again after the run. In a fresh interpreter: the test's own process
+    has scipy's BLAS loaded already.
+
+    catches (fails on the code before this fix): threadpoolctl's limit alone, which misses a
+    library loaded later (it ran 2 threads: scipy-slsqp's record on crc-eai then depended on
+    whether a kernel was compiled during the run); an environment left at 1 after the run."""
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "2", "OMP_NUM_THREADS": "2"}
+    out = subprocess.run([sys.executable, "-c", _BLAS_LOADED_IN_A_RUN], capture_output=True, text=True,
+                         env=env, timeout=60)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert isinstance(got["loaded"], list) and got["loaded"], got  # the run did load a BLAS library
+    assert [n for _, n in got["loaded"]] == [1] * len(got["loaded"]), got
+    assert got["env"] == "2"

@@ -259,3 +259,20 @@ class SleepySolver(Solver):
         while problem.remaining > 0:
             problem.evaluate(rng.uniform(problem.lower, problem.upper, (5, problem.dim)))
         return {"nit": 2, "message": "done"}
+
+
+class LauncherKiller(Solver):
+    """Evaluates one batch, notes its start (FAULTPLUG_MARK), then kills its parent: a Dask worker's
+    run launcher when the run is forked from one (tests of the launcher's "started" reply)."""
+
+    name: ClassVar[str] = "fault-launcher-killer"
+    description: ClassVar[str] = "kills the process its run was forked from; infeasible: ignored"
+    options: ClassVar[dict[str, Param]] = {}
+    default_budget: ClassVar[int | None] = 20
+
+    def _minimize(self, problem, budget, rng):
+        problem.evaluate(rng.uniform(problem.lower, problem.upper, (5, problem.dim)))
+        _mark()
+        os.kill(os.getppid(), signal.SIGKILL)
+        time.sleep(60)  # killed with its parent (the parent-death signal)
+        return {"nit": 1, "message": "the launcher survived"}
