@@ -127,6 +127,31 @@ def test_an_interrupted_client_leaves_no_run_occupying_a_worker(shared):
     assert _worker_pid(client) == worker  # the worker itself was not touched
 
 
+@pytest.mark.dask
+def test_a_sigterm_while_a_record_is_stored_waits_for_the_next_check(shared):
+    """SIGTERM arriving while the consumer of the Dask executor handles a record (the CLI storing
+    it) only sets the flag, as under the local executors: the handling completes, then the executor
+    raises `Terminated` at its loop's next check, within a poll, and stores nothing more.
+
+    catches (fails on the code before this fix): ``sigterm_raises``, whose handler raised
+    `Terminated` at once, in the middle of the consumer's storing of the record."""
+    cluster, client = shared
+    _worker_pid(client)  # the worker (restarted by an earlier test) is back
+    specs = _specs("toy-sphere", ["toy-random"], 3, 20)
+    stored: list[str] = []
+    t0 = None
+    runs = DaskExecutor(1, scheduler=cluster.scheduler_address).run(execute, iter(specs))
+    with pytest.raises(Terminated):
+        for spec, rec in runs:
+            if not stored:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.2)  # a store that takes a while: the signal arrives during it
+                t0 = time.monotonic()
+            stored.append(rec["status"])
+    assert stored == ["ok"]  # the first record's handling completed; no later one was handled
+    assert time.monotonic() - t0 < DaskExecutor.poll + 5.0
+
+
 @pytest.fixture
 def workerless():
     """A scheduler with no worker (all gone, or none ever came), started here."""
@@ -144,7 +169,8 @@ def test_with_every_worker_gone_the_client_stops_in_one_line(toy_module, workerl
     (No worker at all is the state "every worker gone" leads to; the scheduler holds the task for a
     worker that never comes either way.)
 
-    catches: 0.2's endless wait (the thread still running after 60 s), a stop without the line."""
+    catches: 0.2's endless wait (the thread still running after 60 s), a stop without the line,
+    "1 runs in flight are" (the grammar before this fix)."""
     ex = DaskExecutor(1, scheduler=workerless.scheduler_address)
     ex.no_worker_wait, ex.poll = 0.3, 0.05
     outcome: dict[str, BaseException] = {}
@@ -162,7 +188,7 @@ def test_with_every_worker_gone_the_client_stops_in_one_line(toy_module, workerl
     err = outcome.get("error")
     assert isinstance(err, WorkersGone), err
     assert str(err) == (f"no Dask worker has been connected to {workerless.scheduler_address} for 0.3 s; "
-                        "1 runs in flight are not stored; the stored runs are kept: run the same command "
+                        "1 run in flight is not stored; the stored runs are kept: run the same command "
                         "again to resume once workers are back")
 
 
