@@ -21,6 +21,7 @@ from pkmbench import Solver
 from pkmbench.run import execute
 from pkmbench.run.executors import DaskExecutor, Terminated
 from pkmbench.run.executors.dask import WorkersGone
+from pkmbench.run.executors.hooks import clear_interrupt
 from test_executors import _children_of, _dead, _specs, _wait_until
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc")
@@ -148,6 +149,7 @@ def test_a_sigterm_while_a_record_is_stored_waits_for_the_next_check(shared):
                 time.sleep(0.2)  # a store that takes a while: the signal arrives during it
                 t0 = time.monotonic()
             stored.append(rec["status"])
+    clear_interrupt()  # handled (as `execute_plan` does): nothing pending for the next test
     assert stored == ["ok"]  # the first record's handling completed; no later one was handled
     assert time.monotonic() - t0 < DaskExecutor.poll + 5.0
 

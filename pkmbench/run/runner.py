@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
@@ -93,6 +94,19 @@ def _false_claim(out: Mapping[str, Any], led: Ledger, solver: str) -> str:
 ONE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
 
 
+_environ_lock = threading.Lock()
+_environ_saved: dict[str, Any] = {"depth": 0}
+
+
+def _environ_after_fork() -> None:
+    global _environ_lock
+    _environ_lock = threading.Lock()  # a forked child does not inherit the lock's holder
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_environ_after_fork)
+
+
 @contextmanager
 def single_threaded_environ() -> Iterator[None]:
     """Set `ONE_THREAD_ENV` to ``"1"`` in this process's environment for the block (then restore it).
@@ -104,16 +118,22 @@ def single_threaded_environ() -> Iterator[None]:
     thread too. The executors hold it while plugins are warmed and runs forked; `one_thread`
     holds it during each run.
     """
-    old = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
-    os.environ.update({k: "1" for k in ONE_THREAD_ENV})
+    with _environ_lock:  # nests, and across threads (in-process runs of `pkmbench.minimize`)
+        if _environ_saved["depth"] == 0:
+            _environ_saved["old"] = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
+            os.environ.update({k: "1" for k in ONE_THREAD_ENV})
+        _environ_saved["depth"] += 1
     try:
         yield
     finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        with _environ_lock:
+            _environ_saved["depth"] -= 1
+            if _environ_saved["depth"] == 0:  # the outermost block restores the user's values
+                for k, v in _environ_saved.pop("old").items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
 
 
 @contextmanager

@@ -19,6 +19,12 @@ adopted by the run's child, and when the run returns every descendant is killed 
 reaped before the record is sent. When a run is killed (timeout, the parent leaving),
 its descendants are stopped and killed from the parent's view of ``/proc``.
 
+A run's evaluation count survives the run: each child gets a shared counter
+(``multiprocessing.RawValue('q')``, made before the fork) that its counted problem
+updates after each batch (`pkmbench.run.runner.publish_nfev`), and every record the
+parent writes for a run that ended without one (a signal, an exit, the timeout, the
+memory limit's kill, a lost or unreadable record) has that ``nfev``.
+
 Before any plugin code, a run's child seeds the global random states (``np.random``,
 ``random``) from the run's seed (`pkmbench.run.runner.seed_global_rngs`).
 
