@@ -38,10 +38,15 @@ class _ScipyLocal(Solver):
         raise NotImplementedError
 
     def _minimize(self, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
-        # BLAS pools: one thread, from the runner for every solver (`pkmbench.run.runner.one_thread`:
-        # also scipy's own OpenBLAS, which numba's compiler may load after the runner's
-        # threadpool_limits(1); SLSQP's QP rounds differently with 2 threads)
-        with warnings.catch_warnings():
+        from threadpoolctl import threadpool_limits
+
+        # One BLAS thread in every library loaded by now. scipy's own OpenBLAS (libscipy_openblas,
+        # not numpy's) is limited by the runner only if it was loaded before the runner's
+        # threadpool_limits(1); numba loads it when it compiles a kernel (scipy.linalg.cython_lapack),
+        # so without this its thread count, and with it SLSQP's record (its QP's BLAS sums round
+        # differently with 1 and 2 threads), depended on whether a kernel was compiled or loaded
+        # from numba's cache. Under load, threads also made trust-constr's QR 10x slower.
+        with threadpool_limits(limits=1), warnings.catch_warnings():
             warnings.simplefilter("ignore")  # scipy's notes on infeasible or bounded starts: not errors
             return multistart(problem, budget, rng, self.options, self._local)
 
