@@ -73,10 +73,11 @@ def _builtin_solvers():
 CONSTRAINED: set[str] = set()
 #: the constrained solvers that are slow per run (their local solves; up to 2 s at 240 evaluations
 #: under load): one start each (a local solve from its first evaluations on, the part whose BLAS
-#: sums differed), fewer evaluations still for the two slowest
+#: sums differed), fewer evaluations still for the three slowest (nlopt-ccsaq: about 1.6 s per run
+#: under load whatever its budget, from 20 evaluations on)
 LOCAL_SOLVERS = ("scipy-slsqp", "scipy-trust-constr", "scipy-cobyqa", "scipy-cobyla", "nlopt-slsqp",
                  "nlopt-ccsaq", "nlopt-cobyla", "nlopt-auglag")
-SLOWEST = {"scipy-cobyqa": 40, "nlopt-ccsaq": 40}
+SLOWEST = {"scipy-cobyqa": 20, "nlopt-ccsaq": 20, "scipy-cobyla": 40}
 
 
 @contextmanager
