@@ -21,6 +21,7 @@ from pkmbench import Solver
 from pkmbench.run import execute
 from pkmbench.run.executors import DaskExecutor, Terminated
 from pkmbench.run.executors.dask import WorkersGone
+from pkmbench.run.executors.hooks import clear_interrupt
 from test_executors import _children_of, _dead, _specs, _wait_until
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc")
@@ -127,6 +128,32 @@ def test_an_interrupted_client_leaves_no_run_occupying_a_worker(shared):
     assert _worker_pid(client) == worker  # the worker itself was not touched
 
 
+@pytest.mark.dask
+def test_a_sigterm_while_a_record_is_stored_waits_for_the_next_check(shared):
+    """SIGTERM arriving while the consumer of the Dask executor handles a record (the CLI storing
+    it) only sets the flag, as under the local executors: the handling completes, then the executor
+    raises `Terminated` at its loop's next check, within a poll, and stores nothing more.
+
+    catches (fails on the code before this fix): ``sigterm_raises``, whose handler raised
+    `Terminated` at once, in the middle of the consumer's storing of the record."""
+    cluster, client = shared
+    _worker_pid(client)  # the worker (restarted by an earlier test) is back
+    specs = _specs("toy-sphere", ["toy-random"], 3, 20)
+    stored: list[str] = []
+    t0 = None
+    runs = DaskExecutor(1, scheduler=cluster.scheduler_address).run(execute, iter(specs))
+    with pytest.raises(Terminated):
+        for spec, rec in runs:
+            if not stored:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.2)  # a store that takes a while: the signal arrives during it
+                t0 = time.monotonic()
+            stored.append(rec["status"])
+    clear_interrupt()  # handled (as `execute_plan` does): nothing pending for the next test
+    assert stored == ["ok"]  # the first record's handling completed; no later one was handled
+    assert time.monotonic() - t0 < DaskExecutor.poll + 5.0
+
+
 @pytest.fixture
 def workerless():
     """A scheduler with no worker (all gone, or none ever came), started here."""
@@ -144,7 +171,8 @@ def test_with_every_worker_gone_the_client_stops_in_one_line(toy_module, workerl
     (No worker at all is the state "every worker gone" leads to; the scheduler holds the task for a
     worker that never comes either way.)
 
-    catches: 0.2's endless wait (the thread still running after 60 s), a stop without the line."""
+    catches: 0.2's endless wait (the thread still running after 60 s), a stop without the line,
+    "1 runs in flight are" (the grammar before this fix)."""
     ex = DaskExecutor(1, scheduler=workerless.scheduler_address)
     ex.no_worker_wait, ex.poll = 0.3, 0.05
     outcome: dict[str, BaseException] = {}
@@ -162,7 +190,7 @@ def test_with_every_worker_gone_the_client_stops_in_one_line(toy_module, workerl
     err = outcome.get("error")
     assert isinstance(err, WorkersGone), err
     assert str(err) == (f"no Dask worker has been connected to {workerless.scheduler_address} for 0.3 s; "
-                        "1 runs in flight are not stored; the stored runs are kept: run the same command "
+                        "1 run in flight is not stored; the stored runs are kept: run the same command "
                         "again to resume once workers are back")
 
 
@@ -195,3 +223,33 @@ def test_an_unusable_scheduler_address_is_one_line_and_exit_2_before_anything_is
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"pkmbench: error: --scheduler '{address}': {words}"), err
     assert not out.exists()
+
+
+def test_a_run_that_kills_its_launcher_runs_once_and_is_one_failed_record(tmp_path, monkeypatch):
+    """A run that kills the run launcher it was forked from (the Dask task's side, in this thread,
+    no cluster needed) is one failed record saying so, and runs once: the launcher acknowledged the
+    run ("started") before forking it, so its death is the run's end, not a lost launcher to retry.
+    The next run gets a new launcher and succeeds.
+
+    catches (fails on the code before the acknowledgement): a launcher death during a run retried
+    as if the launcher had died between runs (the run ran twice, killing two launchers)."""
+    from conftest import installed_plugins
+    from pkmbench.run.executors import launcher
+    from test_faults import FAULTPLUGINS, _specs as fault_specs
+
+    mark = tmp_path / "starts"
+    monkeypatch.setenv("FAULTPLUG_MARK", str(mark))
+    with installed_plugins(FAULTPLUGINS, ("faultplug",)):
+        launcher._discard()  # a launcher of this thread's own, started with the variable above
+        try:
+            (spec,) = fault_specs("fault-sphere", "fault-launcher-killer", seeds=1)
+            rec = launcher.run_on_worker(execute, spec, 20.0, None)
+            (ok,) = fault_specs("fault-sphere", "fault-solver", seeds=1)
+            after = launcher.run_on_worker(execute, ok, 20.0, None)
+        finally:
+            launcher._discard()
+    assert len(mark.read_text().split()) == 1  # the run started once
+    assert rec["status"] == "failed" and rec["nfev"] == 0
+    assert "the run launcher on the Dask worker died during the run" in rec["message"]
+    assert "not retried" in rec["message"]
+    assert after["status"] == "ok" and after["nfev"] == 20
