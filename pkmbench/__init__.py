@@ -1,7 +1,8 @@
 """pkmbench: benchmarking optimizers on parallel-kinematic-machine design problems.
 
-Importing pkmbench is cheap: it imports numpy and the plugin surface, nothing of the
-plugins or their backends, matplotlib or pandas until they are asked for.
+Importing pkmbench is cheap: it imports nothing heavy (not even numpy) until a name is used;
+then the plugin surface, never the plugins or their backends, matplotlib or pandas until they
+are asked for.
 
 The package is laid out along the data path; each folder has a small public surface:
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import os as _os
 import sys as _sys
+from typing import TYPE_CHECKING
 
 if not hasattr(_os, "fork") or _sys.platform == "win32":  # pragma: no cover
     raise ImportError("pkmbench runs on POSIX systems only (Linux, macOS): it isolates runs in "
@@ -26,10 +28,6 @@ if not hasattr(_os, "fork") or _sys.platform == "win32":  # pragma: no cover
 
 from ._version import __version__
 from .errors import BudgetExhausted, ConfigError, ContractError, PkmbenchError, StoreError, UnknownNameError
-from .plugin import (BestKnown, Evaluation, Instance, Objective, OptimizeResult, Param, ParetoReference, Problem,
-                     PublishedDesign, Reference, Solver, Study, Suite, Variable)
-from .plugin.registry import get_problem, get_solver, problems, solvers
-from .plugin.suite import get_suite, suites
 
 __all__ = [
     "__version__", "get_problem", "get_solver", "get_suite", "problems", "solvers", "suites",
@@ -40,12 +38,35 @@ __all__ = [
     "StoreError",
 ]
 
-_API = ("minimize", "benchmark", "load", "FunctionProblem")
+#: name -> the submodule that defines it; imported at first use (PEP 562), so that ``import
+#: pkmbench`` imports no numpy: the console script sizes the BLAS pools before numpy loads
+_LAZY = {
+    **{n: ".plugin" for n in ("BestKnown", "Evaluation", "Instance", "Objective", "OptimizeResult", "Param",
+                              "ParetoReference", "Problem", "PublishedDesign", "Reference", "Solver", "Study",
+                              "Suite", "Variable")},
+    **{n: ".plugin.registry" for n in ("get_problem", "get_solver", "problems", "solvers")},
+    **{n: ".plugin.suite" for n in ("get_suite", "suites")},
+    **{n: ".api" for n in ("minimize", "benchmark", "load", "FunctionProblem")},
+}
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from .api import FunctionProblem, benchmark, load, minimize
+    from .plugin import (BestKnown, Evaluation, Instance, Objective, OptimizeResult, Param, ParetoReference,
+                         Problem, PublishedDesign, Reference, Solver, Study, Suite, Variable)
+    from .plugin.registry import get_problem, get_solver, problems, solvers
+    from .plugin.suite import get_suite, suites
 
 
-def __getattr__(name: str):  # PEP 562: the API (and its imports) only when used
-    if name in _API:
-        from . import api
+def __getattr__(name: str):  # PEP 562
+    where = _LAZY.get(name)
+    if where is None:
+        raise AttributeError(f"module 'pkmbench' has no attribute {name!r}")
+    import importlib
 
-        return getattr(api, name)
-    raise AttributeError(f"module 'pkmbench' has no attribute {name!r}")
+    value = getattr(importlib.import_module(where, __name__), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

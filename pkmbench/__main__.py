@@ -1,3 +1,3 @@
-from pkmbench.cli.main import script
+from pkmbench._entry import script
 
 script()

@@ -20,10 +20,15 @@ from conftest import invoke
 
 @pytest.mark.slow
 def test_import_is_cheap():
-    code = ("import sys, pkmbench; heavy = [m for m in ('pymoo', 'nevergrad', 'pyswarms', 'matplotlib',"
-            " 'scipy', 'pkmbench_problems', 'pkmbench_solvers') if m in sys.modules]; print(heavy)")
+    """catches: a facade that imports the plugin surface (numpy) eagerly: the console script
+    (`pkmbench._entry`) must set the BLAS pool sizes before numpy loads, or every forked run
+    re-creates a spinning OpenBLAS worker per library (an isolated paper-pso run on crc-eai took
+    0.11 s instead of 0.04 s); and a facade that imports a plugin or a backend."""
+    code = ("import sys, pkmbench, pkmbench._entry; heavy = [m for m in ('numpy', 'pymoo', 'nevergrad', "
+            "'pyswarms', 'matplotlib', 'scipy', 'pkmbench_problems', 'pkmbench_solvers') if m in sys.modules]; "
+            "print(heavy); pkmbench.Problem; print([m for m in ('numpy', 'scipy') if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    assert out.stdout.split("\n")[:2] == ["[]", "['numpy']"]  # numpy at the first use of a name
 
 
 def test_builtins_come_from_entry_points():

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from .._env import ONE_THREAD_ENV
 from ..data.schema import RECORD_FORMAT, error_text as _error_text, json_safe, traceback_summary as _tb_summary
 from ..errors import BudgetExhausted, ContractError
 from ..plugin.registry import get_problem, get_solver
@@ -91,7 +92,6 @@ def _false_claim(out: Mapping[str, Any], led: Ledger, solver: str) -> str:
 
 
 #: the environment variables that size the BLAS/OpenMP thread pools of a library when it is *loaded*
-ONE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS")
 
 
 _environ_lock = threading.Lock()
