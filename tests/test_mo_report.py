@@ -355,3 +355,27 @@ def test_the_biobj_verdict_says_the_weighting_its_data_used():
     d["ranking"]["weighting"] = "instance"
     v = mod.view_verdict(d)
     assert "(each instance weighted equally)" in v and "family weighted" not in v
+
+
+def test_the_docs_results_were_measured_against_the_reference_sets_shipped_now():
+    """docs/biobj-results.md's numbers are indicator differences to each instance's reference set;
+    `biobj_results.py --check` compares the page with its data only. This compares the data's
+    reference sets (their size and COCO value) with the ones the installed plugins ship.
+
+    catches: a rebuilt or updated reference set (benchmarks/build_reference_sets.py,
+    check_reference_sets.py --update) left with docs whose ΔHV, ERT and ECDF were measured against
+    the old one (it happened once: every number on the page was stale)."""
+    import json
+    from pathlib import Path
+
+    import pkmbench
+    from pkmbench.data.biobj import coco_archive_indicator
+
+    data = json.loads((Path(__file__).parents[1] / "docs" / "data" / "biobj" / "pkm-biobj.json").read_text())
+    suite = {i.name: i for i in pkmbench.get_suite("pkm-biobj").instances()}
+    for name, inst in data["instances"].items():
+        p = pkmbench.get_problem(suite[name].problem, **dict(suite[name].params))
+        ref = p.pareto_reference()
+        value = coco_archive_indicator(ref.points, ref.ideal, ref.nadir)
+        assert inst["reference_points"] == len(ref.points), name
+        assert inst["reference_value"] == float(f"{value:.8g}"), name
