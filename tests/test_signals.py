@@ -32,6 +32,21 @@ def faulty():
         yield
 
 
+@pytest.fixture(autouse=True)
+def python_signal_defaults():
+    """Python's own SIGINT / SIGTERM handling for each test, as a command line starts with.
+
+    A pytest-xdist worker may run with SIGINT ignored; `honour_signals` keeps a signal the process
+    was started ignoring ignored (right for a shell's background jobs), so without this the SIGINT
+    tests below waited forever under ``-n 2`` (the hook child asleep, the signal dropped)."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler), signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old[0])
+        signal.signal(signal.SIGTERM, old[1])
+
+
 def _children():
     """This process's children (what earlier tests left, a Dask cluster closing, is compared)."""
     return children_of(os.getpid())
@@ -133,6 +148,7 @@ def test_sigint_during_start_up_ends_the_hook_and_says_nothing_ran(faulty, tmp_p
     th.start()
     code, _, err = invoke(capsys, "run", "--problem", "fault-hook", "--param", "hook=__init__",
                           "--param", "how=hang", "--solvers", "fault-solver", "--seeds", "1",
+                          "--timeout", "60",  # a lost signal fails the test in a minute, never hangs it
                           "--out", str(tmp_path / "o"))
     th.join()
     assert code == 130, err
