@@ -132,7 +132,8 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
     sample = [s for s in specs if s.solver in ("toy-random", "paper-nms", "scipy-de")]
     assert len(sample) == 5
     serial = _collect(SerialExecutor(), specs)
-    results = {"isolated, 1 job": _collect(ProcessExecutor(1), specs),
+    # one job on the sample (the same executor class as two jobs: what one job adds is the order)
+    results = {"isolated, 1 job": _collect(ProcessExecutor(1), sample),
                "isolated, 2 jobs": _collect(ProcessExecutor(2), specs)}
     capfd.readouterr()
     with _port_taken(8787), warnings.catch_warnings(record=True) as warned:
@@ -151,7 +152,8 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
     for name, recs in results.items():
         assert _failures(recs) == [], name
         assert _strip(recs) == _strip([by_id[r["run_id"]] for r in recs]), name
-        assert len(recs) == (len(sample) if name == "dask, one 2-thread worker" else len(specs)), name
+        assert len(recs) == (len(sample) if name in ("dask, one 2-thread worker", "isolated, 1 job")
+                             else len(specs)), name
     assert len({r["run_id"] for r in results["dask, one 2-thread worker"]}) == len(sample)
 
 
