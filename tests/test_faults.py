@@ -77,7 +77,7 @@ def cluster(faulty):
     """One external cluster for the module: one worker process with two threads."""
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as c:
         # start the worker's fork server now, so that no timed run pays for it
         warm = _specs("fault-sphere", "fault-solver", seeds=1, budget=5)
