@@ -385,3 +385,16 @@ def test_a_bug_in_the_report_code_is_a_traceback_and_exit_70_not_a_write_error(t
     assert last.startswith("pkmbench: error: internal error (a bug in pkmbench) while writing the report")
     assert "the stored runs are kept" in last and "could not write" not in err
     assert len(_lines(out)) == 2 and all(r["status"] == "ok" for r in _lines(out))
+
+
+def test_two_problems_studies_of_one_name_do_not_overwrite_each_other(capsys, tmp_path, monkeypatch):
+    """catches: the default study folder shared by every problem (delta-cyl's and planar-3rpr's
+    kappa-maps wrote the same kappa-maps.png, the second silently replacing the first)."""
+    monkeypatch.chdir(tmp_path)
+    for problem, args in (("delta-cyl", ["--arg", "radii=3", "--arg", "levels=1", "--arg", "step_deg=30"]),
+                          ("planar-3rpr", ["--arg", "grid=5"])):
+        code, _, err = invoke(capsys, "study", problem, "kappa-maps", *args)
+        assert code == 0, err
+    pngs = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("kappa-maps.png"))
+    assert pngs == ["pkmbench-results/studies/delta-cyl/kappa-maps.png",
+                    "pkmbench-results/studies/planar-3rpr/kappa-maps.png"]

@@ -451,8 +451,10 @@ def export(directory: str, fmt: str, out: str | None) -> None:
 @click.argument("name", required=False)
 @click.option("--param", multiple=True, metavar="KEY=VALUE", help="Problem parameter.")
 @click.option("--arg", multiple=True, metavar="KEY=VALUE", help="Study argument.")
-@click.option("--out", default="pkmbench-results/studies", show_default=True)
-def study(problem: str, name: str | None, param: tuple[str, ...], arg: tuple[str, ...], out: str) -> None:
+@click.option("--out", default=None,
+              help="Destination folder (default: pkmbench-results/studies/PROBLEM, one folder per problem, "
+                   "so that two problems' studies of one name do not overwrite each other).")
+def study(problem: str, name: str | None, param: tuple[str, ...], arg: tuple[str, ...], out: str | None) -> None:
     """Run one of a problem's own studies (maps, workspace, Monte Carlo, ...); no NAME lists them."""
     from ..plugin import params as _p
     cls = problems.get(problem)
@@ -471,11 +473,13 @@ def study(problem: str, name: str | None, param: tuple[str, ...], arg: tuple[str
         raise UnknownNameError(f"study of {problem}", name, studies)
     st = studies[name]
     args = _p.resolve(st.args, _params(arg, "--arg"), f"study {name!r}")
-    outdir = Path(out)
+    from ..data.schema import slug
+
+    outdir = Path(out) if out is not None else Path("pkmbench-results") / "studies" / slug(problem)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise ConfigError(f"--out {out!r} is not writable: {e.strerror or e}") from None
+        raise ConfigError(f"--out {str(outdir)!r} is not writable: {e.strerror or e}") from None
     from ..run.plan import builtin, plugin_call
 
     # plugin code: a third-party study runs in an isolated child (one line if it crashes)
