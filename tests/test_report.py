@@ -384,3 +384,24 @@ def test_a_third_party_plugin_failing_in_the_report_costs_one_line_not_the_repor
     inst = summary["instances"]["h"]
     assert inst["f_star"] == 0.25 and inst["f_star_source"] == "best seen"
     assert err[0] in summary["warnings"]  # and the report itself says it, at the top
+
+
+def test_the_verdict_counts_a_tied_instance_as_nobodys_win():
+    """catches: "best per instance: scipy-de on 6, paper-pso on 5" when one of the 11 was a tie
+    (equal mean ranks on planar-3rpr-free-home: the per-instance 'best' label is only the first of
+    the tied solvers), the win going to whichever name sorted first."""
+    from pkmbench import analysis as an
+    from pkmbench.report.build import verdict
+
+    scores = {f"I{i}": {"A": 1.0, "B": 2.0} for i in range(3)}
+    rank = an.rank_solvers(scores=scores)
+
+    class Rep:  # the verdict reads only the instance's name
+        def __init__(self, name):
+            self.name = name
+
+    stats = {"I0": {"best": "A", "solvers": {"A": {"mean_rank": 2.0}, "B": {"mean_rank": 5.0}}},
+             "I1": {"best": "A", "solvers": {"A": {"mean_rank": 2.0}, "B": {"mean_rank": 5.0}}},
+             "I2": {"best": "A", "solvers": {"A": {"mean_rank": 3.5}, "B": {"mean_rank": 3.5}}}}
+    line = verdict([Rep(n) for n in stats], stats, rank)
+    assert line.endswith("; best per instance: A on 2, a tie on 1.")

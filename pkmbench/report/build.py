@@ -721,10 +721,17 @@ def verdict(reps: Sequence[InstanceReport], inst_stats: Mapping[str, Mapping[str
     is significant (Holm-adjusted p < ``alpha``; with two solvers across instances, the
     Wilcoxon signed-rank p, the one test run)."""
     best_at: dict[str, list[str]] = {}
+    tied = 0
     for rep in reps:
-        b = inst_stats.get(rep.name, {}).get("best")
-        if b is not None:
-            best_at.setdefault(b, []).append(rep.name)
+        st = inst_stats.get(rep.name, {})
+        b = st.get("best")
+        if b is None:
+            continue
+        ranks = {k: d.get("mean_rank") for k, d in (st.get("solvers") or {}).items()}
+        if sum(1 for r in ranks.values() if r is not None and r == ranks.get(b)) > 1:
+            tied += 1  # equal mean ranks (the tie rule made their runs equal): nobody's win
+            continue
+        best_at.setdefault(b, []).append(rep.name)
     if rank is None or not rank.get("mean_ranks"):
         if len(reps) != 1:
             return "Verdict: no ranking across instances (no instance on which every solver ran)."
@@ -764,9 +771,10 @@ def verdict(reps: Sequence[InstanceReport], inst_stats: Mapping[str, Mapping[str
                     f"every Holm-adjusted post-hoc p >= {alpha:g})")
     else:
         out += "too few blocks for a test"
-    if best_at:
+    if best_at or tied:
         out += "; best per instance: " + ", ".join(
-            f"{k} on {len(v)}" for k, v in sorted(best_at.items(), key=lambda kv: (-len(kv[1]), kv[0])))
+            [f"{k} on {len(v)}" for k, v in sorted(best_at.items(), key=lambda kv: (-len(kv[1]), kv[0]))]
+            + ([f"a tie on {tied}"] if tied else []))
     return out + "."
 
 
