@@ -29,14 +29,14 @@ NAME, SOLVER = f"scaffold-e2e-pkm-{os.getpid()}", f"scaffold-e2e-search-{os.getp
 @pytest.mark.parametrize("args, line", [
     (["--problem", "My_PKM"], "--problem 'My_PKM' is not accepted; expected lowercase letters and "
                               "digits in hyphen-separated words, starting with a letter (e.g. my-pkm)"),
-    (["--problem", "my-pkm", "--solver", "-x"], "--solver '-x' is not accepted; expected lowercase "
+    (["--problem", "tst-pkm", "--solver", "-x"], "--solver '-x' is not accepted; expected lowercase "
                                                 "letters and digits in hyphen-separated words, starting "
                                                 "with a letter (e.g. my-pkm)"),
     (["--problem", "crc-eai"], "--problem 'crc-eai' is already registered by an installed plugin; "
                                "choose another name"),
-    (["--problem", "my-pkm", "--solver", "scipy-nm"], "--solver 'scipy-nm' is already registered by "
+    (["--problem", "tst-pkm", "--solver", "scipy-nm"], "--solver 'scipy-nm' is already registered by "
                                                       "an installed plugin; choose another name"),
-    (["--problem", "my-pkm", "--package", "numpy"], "--package 'numpy' is already importable in this "
+    (["--problem", "tst-pkm", "--package", "numpy"], "--package 'numpy' is already importable in this "
                                                     "environment; pass --package NAME"),
 ], ids=["problem-syntax", "solver-syntax", "problem-taken", "solver-taken", "package-taken"])
 def test_bad_names_are_one_line(capsys, tmp_path, args, line):
@@ -56,7 +56,7 @@ def test_bad_paths_are_one_line(capsys, tmp_path):
         ("9lives", "the package name '9lives' derived from PATH '9lives' is not accepted; expected a "
                    "Python import name of lowercase letters, digits and underscores (pass --package NAME)"),
     ]:
-        code, out, err = invoke(capsys, "new-plugin", str(tmp_path / path), "--problem", "my-pkm")
+        code, out, err = invoke(capsys, "new-plugin", str(tmp_path / path), "--problem", "tst-pkm")
         assert (code, err) == (2, f"pkmbench: error: {line}\n")
     assert [p.name for p in (tmp_path / "full").iterdir()] == ["notes.txt"]
 
@@ -64,7 +64,7 @@ def test_bad_paths_are_one_line(capsys, tmp_path):
 @pytest.mark.slow
 def test_generated_package_without_solver(tmp_path, monkeypatch):
     root = tmp_path / "My-Plugin"
-    res = CliRunner().invoke(new_plugin_cmd, [str(root), "--problem", "my-pkm"])
+    res = CliRunner().invoke(new_plugin_cmd, [str(root), "--problem", "tst-pkm"])
     assert res.exit_code == 0, res.output
     files = sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
     assert files == ["README.md", "pyproject.toml", "src/my_plugin/__init__.py",
@@ -73,14 +73,14 @@ def test_generated_package_without_solver(tmp_path, monkeypatch):
     assert meta["project"]["name"] == "my-plugin"
     assert meta["build-system"]["build-backend"] == "setuptools.build_meta"
     assert any(d.startswith("pkmbench") for d in meta["project"]["dependencies"])
-    assert meta["project"]["entry-points"] == {"pkmbench.problems": {"my-pkm": "my_plugin.problem:MyPkm"}}
+    assert meta["project"]["entry-points"] == {"pkmbench.problems": {"tst-pkm": "my_plugin.problem:TstPkm"}}
 
     # the entry point names a class that exists, conforms, and computes the skeleton's model
     monkeypatch.syspath_prepend(str(root / "src"))
     module = importlib.import_module("my_plugin.problem")
     try:
-        cls = module.MyPkm
-        assert cls.name == "my-pkm" and cls.default_budget == 2000
+        cls = module.TstPkm
+        assert cls.name == "tst-pkm" and cls.default_budget == 2000
         check_problem(cls)
         p = cls(load=2.0)
         assert p.best_known() is None
@@ -97,19 +97,19 @@ def test_generated_package_without_solver(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_generated_solver_conforms(tmp_path, monkeypatch):
     root = tmp_path / "plug"
-    res = CliRunner().invoke(new_plugin_cmd, [str(root), "--problem", "my-pkm", "--solver", "my-search",
+    res = CliRunner().invoke(new_plugin_cmd, [str(root), "--problem", "tst-pkm", "--solver", "tst-search",
                                               "--package", "my_search_plugin"])
     assert res.exit_code == 0, res.output
     meta = tomllib.loads((root / "pyproject.toml").read_text())
     assert meta["project"]["entry-points"]["pkmbench.solvers"] == {
-        "my-search": "my_search_plugin.solver:MySearch"}
+        "tst-search": "my_search_plugin.solver:TstSearch"}
     monkeypatch.syspath_prepend(str(root / "src"))
     try:
-        from my_search_plugin.problem import MyPkm
-        from my_search_plugin.solver import MySearch
+        from my_search_plugin.problem import TstPkm
+        from my_search_plugin.solver import TstSearch
 
-        check_solver(MySearch, budget=40)
-        res = pkmbench.minimize(MyPkm(), MySearch(batch=7), 40)
+        check_solver(TstSearch, budget=40)
+        res = pkmbench.minimize(TstPkm(), TstSearch(batch=7), 40)
         assert (res.nfev, res.nit) == (40, 6)  # 40 = 5 batches of 7 and one of 5
     finally:
         for mod in ("my_search_plugin", "my_search_plugin.problem", "my_search_plugin.solver"):
