@@ -8,7 +8,9 @@ passes in. Two things still need the global states, and both go through here:
   inside `isolated_global_rng`: seeded from the run's Generator, restored afterwards, so the run
   is reproducible and leaves the process as it found it;
 * the conformance check that a plugin leaves the global states alone (`pkmbench.testing`)
-  sets them to a canary (`set_canary`) and reads what the plugin did (`canary_breach`).
+  sets them to a canary (`set_canary`) and reads what the plugin did (`canary_breach`);
+* each run's process seeds both from its own seed sequence (`seed_global_states`), so that even
+  a plugin that draws from them gets independent, reproducible runs under every executor.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["isolated_global_rng", "preserved_global_rng", "set_canary", "canary_breach"]
+__all__ = ["isolated_global_rng", "preserved_global_rng", "seed_global_states", "set_canary", "canary_breach"]
 
 #: the seed the canary sets the global states to
 CANARY_SEED = 987_654_321
@@ -46,6 +48,13 @@ def isolated_global_rng(seed: int) -> Iterator[None]:
     with preserved_global_rng():
         np.random.seed(seed)
         yield
+
+
+def seed_global_states(seq: np.random.SeedSequence) -> None:
+    """Set numpy's legacy global state and ``random``'s from ``seq`` (128 bits of its state)."""
+    words = seq.generate_state(4)
+    np.random.set_state(np.random.RandomState(np.random.MT19937(words)).get_state())
+    random.seed(int.from_bytes(words.tobytes(), "little"))
 
 
 def set_canary() -> tuple[Any, Any]:

@@ -12,9 +12,28 @@ from ..errors import ConfigError, UnknownNameError
 from .problem import Problem
 from .solver import Solver
 
-__all__ = ["Registry", "problems", "solvers", "valid_name", "get_problem", "get_solver"]
+__all__ = ["Registry", "problems", "solvers", "valid_name", "get_problem", "get_solver", "shipped_packages"]
 
 T = TypeVar("T")
+
+
+def shipped_packages() -> frozenset[str]:
+    """The top-level packages of pkmbench's own distribution: the core and its built-in plugins
+    (read from the installed metadata, so the core names none of them; just ``pkmbench`` when the
+    metadata is missing, e.g. a checkout on ``sys.path``)."""
+    global _SHIPPED
+    if _SHIPPED is None:
+        import importlib.metadata as md
+
+        try:
+            names = {n for n, dists in md.packages_distributions().items() if "pkmbench" in dists}
+        except Exception:  # noqa: BLE001 - broken metadata of another distribution
+            names = set()
+        _SHIPPED = frozenset(names | {"pkmbench"})
+    return _SHIPPED
+
+
+_SHIPPED: frozenset[str] | None = None
 
 #: a plugin name: letters, digits and ``._+-``, starting with a letter or digit (safe in file names)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]{0,63}")

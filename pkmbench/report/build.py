@@ -290,7 +290,7 @@ def grid_tables(reps: Sequence[InstanceReport]) -> dict[str, Table]:
     instance and solver (``grid``, or ``grid-<problem>`` when several problems have one)."""
 
     # one table per problem and design space: instances of one problem may differ in their variables
-    # (hexapod's layouts have 5 to 26), and a table's columns are one instance's variables
+    # (a layout parameter may change their number), and a table's columns are one instance's variables
     by_problem: dict[tuple[str, tuple[str, ...]], list[InstanceReport]] = {}
     for rep in reps:
         by_problem.setdefault((rep.problem_name, tuple(rep.variables)), []).append(rep)

@@ -14,7 +14,7 @@ import numpy as np
 from ..data.schema import RUN_IDENTITY, canonical as _canonical, instance_name, run_id as _run_id
 from ..errors import ConfigError, ContractError
 from ..plugin.problem import BestKnown
-from ..plugin.registry import get_problem, problems as _problems, solvers as _solvers
+from ..plugin.registry import get_problem, problems as _problems, shipped_packages, solvers as _solvers
 from ..plugin.suite import Instance
 
 __all__ = ["MAX_BUDGET", "RunSpec", "BenchmarkConfig", "SolverVariant", "Plan", "plan", "specs_for",
@@ -22,12 +22,11 @@ __all__ = ["MAX_BUDGET", "RunSpec", "BenchmarkConfig", "SolverVariant", "Plan", 
            "builtin", "plugin_call"]
 
 #: the top-level modules whose plugins ship with pkmbench and run in the parent process
-BUILTIN_MODULES = frozenset({"pkmbench", "pkmbench_problems", "pkmbench_solvers"})
 
 
 def builtin(cls: Any) -> bool:
     """Whether a plugin class ships with pkmbench (its code is trusted to run unisolated)."""
-    return str(getattr(cls, "__module__", "")).split(".")[0] in BUILTIN_MODULES
+    return str(getattr(cls, "__module__", "")).split(".")[0] in shipped_packages()
 
 
 def plugin_call(fn: Any, *args: Any, trusted: bool, what: str, hook: str, timeout: float | None = None,

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..plugin.globalrng import seed_global_states
 from .._env import ONE_THREAD_ENV
 from ..data.schema import RECORD_FORMAT, error_text as _error_text, json_safe, traceback_summary as _tb_summary
 from ..errors import BudgetExhausted, ContractError
@@ -141,8 +142,8 @@ def one_thread() -> Iterator[None]:
     """BLAS/OpenMP pools of one thread for a run, wherever it executes (every executor runs it).
 
     A multithreaded BLAS sums in another order, and a solver sensitive to rounding (SLSQP's QP)
-    would then give another record in one process than in another (scipy-slsqp on crc-eai at 2,000
-    evaluations: 0.9957027941 with one thread, 0.9957028440 with two). So: threadpoolctl's limit on
+    would then give another record in one process than in another (measured on a built-in
+    problem: the 7th digit of SLSQP's final value changed between one thread and two). So: threadpoolctl's limit on
     every library loaded by now (the plugins' ``warm()`` has run), and `single_threaded_environ` for
     the libraries loaded during the run.
     """
@@ -171,20 +172,13 @@ def publish_nfev(sink: Any) -> None:
 def seed_global_rngs(spec: RunSpec) -> None:
     """Seed numpy's legacy global state and ``random``'s from the run's seed, before any plugin code.
 
-    From ``SeedSequence(master_seed, spawn_key=(k, GLOBAL_RNG_KEY))``: a sequence of the run's
-    own, independent of the Generator the solver gets (whose stream is unchanged), so that a
-    plugin drawing from ``np.random`` or ``random`` gets independent runs, reproducible and the
-    same under every executor (the conformance checks still warn about it:
-    `pkmbench.plugin.globalrng`). Every executor calls it before the run's task: a run's child
-    (`pkmbench.run.executors.isolation`) and the in-process executor (which restores the states
-    after the run); `execute` itself leaves the global states alone.
+    From ``SeedSequence(master_seed, spawn_key=(k, GLOBAL_RNG_KEY))`` (`seed_global_states`, the
+    one module that touches the global states): independent of the Generator the solver gets, so
+    that a plugin drawing from ``np.random`` or ``random`` gets independent runs, reproducible and
+    the same under every executor. Every executor calls it before the run's task; `execute`
+    itself leaves the global states alone.
     """
-    import random
-
-    words = np.random.SeedSequence(spec.master_seed, spawn_key=(spec.run_index, GLOBAL_RNG_KEY)
-                                   ).generate_state(4)
-    np.random.set_state(np.random.RandomState(np.random.MT19937(words)).get_state())
-    random.seed(int.from_bytes(words.tobytes(), "little"))
+    seed_global_states(np.random.SeedSequence(spec.master_seed, spawn_key=(spec.run_index, GLOBAL_RNG_KEY)))
 
 
 def execute(spec: RunSpec, problem: Any = None, solver: Any = None) -> dict[str, Any]:

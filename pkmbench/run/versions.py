@@ -224,12 +224,11 @@ def plugin_files(module: str) -> tuple[Path, list[Path]] | None:
 
     A plugin in a single module (``top.py``) or a namespace package: all its files. A plugin
     in a package ``top``: the modules directly in ``top/`` (``__init__.py``, shared helpers
-    such as ``_kernels.py``; in a flat package such as ``pkmbench_solvers`` every module),
-    every ``.py`` file below the first-level subpackage the plugin lives in (``top/crc_eai/``
-    for ``top.crc_eai.problem``), and, repeatedly, every other first-level subpackage that a
-    file taken imports (relatively or absolutely, by an import statement). Other subpackages
-    are left out: editing ``hexapod/`` does not make crc-eai's runs stale. None when no
-    ``.py`` source is found.
+    such as ``_kernels.py``; in a flat package every module), every ``.py`` file below the
+    first-level subpackage the plugin lives in (``top/a/`` for ``top.a.problem``), and,
+    repeatedly, every other first-level subpackage that a file taken imports (relatively or
+    absolutely, by an import statement). Other subpackages are left out: editing ``top/b/``
+    does not make the runs of a plugin in ``top/a/`` stale. None when no ``.py`` source is found.
     """
     parts = module.split(".")
     found = _plugin_unit(parts[0], parts[1] if len(parts) > 1 else None)

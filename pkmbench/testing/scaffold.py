@@ -15,14 +15,14 @@ from pathlib import Path
 from string import Template
 
 from ..errors import ConfigError
-from ..plugin.registry import problems, solvers
+from ..plugin.registry import problems, shipped_packages, solvers
 
 __all__ = ["new_plugin", "check_plugin_name", "PluginLayout"]
 
 _NAME = re.compile(r"[a-z][a-z0-9]*(?:-[a-z0-9]+)*\Z")
 _PACKAGE = re.compile(r"[a-z_][a-z0-9_]*\Z")
 # import names the generated package must never shadow
-_RESERVED = {"pkmbench", "pkmbench_problems", "pkmbench_solvers", "tests", "test", "src"}
+_RESERVED = {"tests", "test", "src"}  # and pkmbench's own packages (`shipped_packages`)
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ def _layout(path: str | Path, problem: str, solver: str | None, package: str | N
         what = f"the package name {package!r} derived from PATH {base!r}"
     else:
         what = f"--package {package!r}"
-    if not _PACKAGE.match(package) or keyword.iskeyword(package) or package in _RESERVED:
+    if not _PACKAGE.match(package) or keyword.iskeyword(package) or package in _RESERVED | shipped_packages():
         raise ConfigError(f"{what} is not accepted; expected a Python import name of lowercase "
                           "letters, digits and underscores (pass --package NAME)")
     if importlib.util.find_spec(package) is not None:
