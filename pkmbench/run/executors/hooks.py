@@ -28,7 +28,7 @@ from contextlib import contextmanager
 from multiprocessing.connection import wait
 from typing import Any
 
-__all__ = ["HOOKS", "Terminated", "become_subreaper", "call_isolated", "check_interrupt", "children_of",
+__all__ = ["HOOKS", "Terminated", "become_subreaper", "call_isolated", "check_interrupt", "children_of", "exit_child",
            "clear_interrupt", "deferred_signals", "die_with_parent", "end_descendants", "honour_signals",
            "hook_stage", "kill_tree", "pending_interrupt", "signal_session"]
 
@@ -415,6 +415,12 @@ def _hook_main(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...], memory_
         conn.send(msg)
     except Exception as e:  # an unpicklable result
         conn.send(("raised", what, hook, f"its result could not be sent back: {type(e).__name__}: {e}"))
+    exit_child(conn)
+
+
+def exit_child(conn: Any) -> None:
+    """End a forked child after its last message: close ``conn``, flush the standard streams, then
+    ``os._exit(0)`` (no atexit handlers, no joins of anything the plugin left behind)."""
     conn.close()
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -142,13 +142,7 @@ def _child_main(conn: Any, task: Task, spec: RunSpec, memory_mb: int | None,
     except Exception as e:  # an unpicklable record
         conn.send(_failed(spec, f"the run's record could not be sent back: {type(e).__name__}: {e}",
                           nfev=used()))
-    conn.close()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except Exception:
-            pass
-    os._exit(0)  # skip atexit handlers and joins of anything the plugin left behind
+    _hooks.exit_child(conn)
 
 
 class _Child:
