@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
 import subprocess
 import sys
@@ -14,6 +13,21 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _local_setuptools_builds() -> bool:
+    """Whether this environment's setuptools meets pyproject.toml's build requirement (a venv made
+    with ``--upgrade-deps`` has the latest; Python 3.11's plain venv has 65.5, which refuses the
+    SPDX ``license`` string, and 3.12's none)."""
+    import re
+    from importlib.metadata import PackageNotFoundError, version
+
+    need = re.search(r'requires = \["setuptools>=(\d+)', (ROOT / "pyproject.toml").read_text())
+    try:
+        have = int(version("setuptools").split(".")[0])
+    except PackageNotFoundError:
+        return False
+    return need is not None and have >= int(need.group(1))
+
+
 @pytest.mark.slow
 def test_wheel_contains_every_module_under_namespaced_names(tmp_path):
     """The wheel holds every .py file under pkmbench/, problems/, solvers/ at its namespaced name,
@@ -22,17 +36,16 @@ def test_wheel_contains_every_module_under_namespaced_names(tmp_path):
     catches: a subpackage missing from the explicit `packages` list, a package-dir mapping that
     installs `problems` / `solvers` bare, entry points dropped from the metadata.
 
-    Built without build isolation when this environment has setuptools (pip would otherwise make
-    a fresh environment and install setuptools into it: 3.9 against 1.4 CPU s, 49 against 17 s
-    under load). The two wheels hold the same 129 files with identical bytes except METADATA's
-    Metadata-Version line, WHEEL's Generator line and RECORD (checked with the venv's setuptools
-    65.5 against the isolated 84.2); the isolated build itself is what `pip install -e .` runs.
+    Built without build isolation when this environment's setuptools meets the build requirement
+    (the test command's venv, made with ``--upgrade-deps``; pip would otherwise make a fresh
+    environment and install setuptools into it: 3.9 against 1.4 CPU s, 49 against 17 s under
+    load); the isolated build, what `pip install -e .` runs, uses the same latest setuptools.
     """
     # build from a clean copy: setuptools would reuse a stale build/ of the work tree
     src = tmp_path / "src"
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns("build", "*.egg-info", ".venv*", ".git",
                                                              "__pycache__", "pkmbench-results"))
-    isolation = [] if importlib.util.find_spec("setuptools") is None else ["--no-build-isolation"]
+    isolation = ["--no-build-isolation"] if _local_setuptools_builds() else []
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", *isolation, "-q",
                     "-w", str(tmp_path / "dist"), str(src)], check=True, capture_output=True, text=True, timeout=600)
     [wheel] = (tmp_path / "dist").glob("pkmbench-*.whl")
