@@ -111,8 +111,9 @@ def test_written_report_in_the_browser(tmp_path, toy):
     store.prepare({"command": "pkmbench run (test)"})
     for r in three_solvers() + three_solvers(5.0, solvers=("beta", "gamma")):
         store.append(r)
-    write_report(tmp_path / "res", html=True)
+    write_report(tmp_path / "res", html=True, png_only=True)  # SVG pages: the test above
     page = tmp_path / "res" / "report.html"
+    assert "data:image/svg" not in page.read_text()
     m = measure(page, tmp_path)
     assert m["scrollWidth"] <= WIDTH, m["scrollWidth"]
     assert m["images"] and all(i["width"] > 0 for i in m["images"]), m["images"]

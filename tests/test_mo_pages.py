@@ -22,7 +22,10 @@ def mo_results(tmp_path_factory):
                        out=out, seeds=2, budget=300, report=False)
     from pkmbench.report import write_report
 
-    write_report(out, html=True, latex_doc=True)
+    # PNG only: the page and the document show the PNGs (the PDF figures of a LaTeX document are
+    # compiled in tests/test_latex.py)
+    write_report(out, html=True, latex_doc=True, png_only=True)
+    assert list(out.rglob("*.pdf")) == [] and len(list(out.rglob("*.png"))) >= 4
     return out
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import statistics
 
 import pytest
@@ -76,6 +77,18 @@ def test_summary_statistics_from_records_by_hand(results, capsys):
     html = (results / "report.html").read_text()
     assert "data:image/png;base64," in html
     assert 'src="http' not in html and "src='http" not in html
+    # --png-only again: the vector files of the first report go (they would show older records)
+    # and the page and the LaTeX document show the PNGs
+    figures = {p.stem for p in results.glob("*.png")}
+    assert {p.stem for p in results.glob("*.svg")} == figures and {p.stem for p in results.glob("*.pdf")} == figures
+    code, _, err = invoke(capsys, "report", str(results), "--target", "2.0", "--html", "--latex-doc", "--png-only")
+    assert code == 0, err
+    assert {p.stem for p in results.glob("*.png")} == figures
+    assert list(results.glob("*.svg")) == list(results.glob("*.pdf")) == []
+    html = (results / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(figures) and "data:image/svg" not in html
+    doc = (results / "report-doc.tex").read_text()
+    assert sorted(re.findall(r"\\includegraphics\[[^]]*\]\{([^}]*)\}", doc)) == sorted(f"{s}.png" for s in figures)
 
 
 @pytest.mark.slow
@@ -84,8 +97,10 @@ def test_two_toy_problems_each_get_their_own_names_and_no_paper_words(toy, tmp_p
     and (check_suite_tables, check_png) the suite tables' numbers and the suite figures."""
     out = tmp_path / "two"
     code, text, err = invoke(capsys, "run", "--problem", "toy-sphere,toy-constrained", "--solvers",
-                             "toy-random", "--seeds", "3", "--budget", "60", "--out", str(out))
+                             "toy-random", "--seeds", "3", "--budget", "60", "--out", str(out), "--png-only")
     assert code == 0, err
+    # --png-only: the per-instance and the cross-instance figures as PNG alone
+    assert {p.suffix for p in out.rglob("*") if p.suffix in (".png", ".pdf", ".svg")} == {".png"}
     sphere = (out / "toy-sphere" / "runs-toy-random.csv").read_text().splitlines()[0]
     disc = (out / "toy-constrained" / "runs-toy-random.csv").read_text().splitlines()[0]
     assert sphere == "run,x0,x1,x2,x3,f,nfev,stop,status"

@@ -241,7 +241,9 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
          budget: str | None, param: tuple[str, ...], grid: tuple[str, ...], sweep: str | None,
          option: tuple[str, ...], out: str | None, jobs: str, executor: str, scheduler: str | None,
          timeout: float | None, max_memory: int | None, wait: bool, rerun: bool, reuse_stale: bool,
-         target: float | None, plots: bool, html: bool, latex_doc: bool) -> None:
+         **report: Any) -> None:
+    """``pkmbench run`` and ``sweep``; ``report``: `write_report`'s options (``target``, ``plots``,
+    ``html``, ``latex_doc``, ``png_only``)."""
     from ..run.benchmark import default_out, execute_plan
     from ..run.executors import make_executor
     from ..report.build import write_report
@@ -267,7 +269,7 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
     # the figures' helper process, made now so that its imports overlap the runs (report/render.py);
     # scipy.stats, which the report needs here anyway, first: the helper inherits it
     # (only the single-objective report draws through it: a plan of MO instances only needs none)
-    report_jobs = _report_jobs(jobs) if plots and any(i.problem.n_obj == 1 for i in p.instances) else 1
+    report_jobs = _report_jobs(jobs) if report["plots"] and any(i.problem.n_obj == 1 for i in p.instances) else 1
     if report_jobs > 1:
         import scipy.stats  # noqa: F401
     with Renderer(report_jobs) as renderer:
@@ -278,8 +280,7 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
                        "run the same command again to resume", err=True)
             sys.exit(130)
         with _writing("the report", outdir):
-            text = write_report(path=outdir, target=target, html=html, plots=plots, latex_doc=latex_doc,
-                                run_ids=res["ids"], renderer=renderer)
+            text = write_report(path=outdir, run_ids=res["ids"], renderer=renderer, **report)
     click.echo(text)
     failed = res["failed"]
     click.echo(f"\n{res['planned']} runs ({len(failed)} failed); results in {outdir}")
@@ -304,6 +305,11 @@ def _progress() -> Any:
     from .progress import Progress
 
     return Progress()
+
+
+_PNG_ONLY = click.option("--png-only", is_flag=True,
+                         help="Write the figures as PNG only (no PDF or SVG; report.html and "
+                              "report-doc.tex then show the PNGs): the report in less time.")
 
 
 def _run_options(f: Any) -> Any:
@@ -349,6 +355,7 @@ def _run_options(f: Any) -> Any:
         click.option("--plots/--no-plots", default=True, show_default=True),
         click.option("--html", is_flag=True, help="Also write a one-page report.html."),
         click.option("--latex-doc", is_flag=True, help="Also write report-doc.tex, one compilable document."),
+        _PNG_ONLY,
     ]
     for o in reversed(opts):
         f = o(f)
@@ -426,8 +433,9 @@ def eval_cmd(problem: str, param: tuple[str, ...], as_json: bool, x: tuple[str, 
 @click.option("--html", is_flag=True)
 @click.option("--latex-doc", is_flag=True, help="Also write report-doc.tex, one compilable document.")
 @click.option("--plots/--no-plots", default=True)
+@_PNG_ONLY
 def report(directory: str, target: float | None, everything: bool, html: bool, latex_doc: bool,
-           plots: bool) -> None:
+           plots: bool, png_only: bool) -> None:
     """Re-render every table and plot of a results directory (runs nothing).
 
     Exit status 3 when a file could not be written (one line), 70 for a bug in the report
@@ -439,7 +447,7 @@ def report(directory: str, target: float | None, everything: bool, html: bool, l
         raise ConfigError(f"results directory {directory!r} does not exist")
     with _writing("the report", directory):
         text = write_report(directory, target=target, html=html, plots=plots, latex_doc=latex_doc,
-                            run_ids="all" if everything else None)
+                            run_ids="all" if everything else None, png_only=png_only)
     click.echo(text)
 
 

@@ -31,6 +31,8 @@ from .tables import Table
 __all__ = ["write_biobj_report", "indicator_tables", "ert_table", "fixed_budget_table",
            "ranking_table", "design_table", "FLOOR"]
 
+#: the formats of a multi-objective figure (``plots.figure_formats(png_only, vector=("pdf",))``)
+MO_FORMATS: tuple[str, ...] = ("png", "pdf")
 #: convergence plots draw indicator differences below this (the ones that beat the reference set
 #: too) at this value: a log axis cannot show 0 or less
 FLOOR = 1e-6
@@ -170,7 +172,8 @@ def _limits(ref: an.Reference) -> tuple[np.ndarray, np.ndarray]:
 
 
 def attainment_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]], ref: an.Reference,
-                      out: Path, styles: Mapping[str, Mapping[str, Any]]) -> Path | None:
+                      out: Path, styles: Mapping[str, Mapping[str, Any]],
+                      formats: Sequence[str] = MO_FORMATS) -> Path | None:
     """One panel per solver: its best and median attainment surfaces and the reference front."""
     from .plots import figure_size, save, style
 
@@ -219,7 +222,7 @@ def attainment_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]], 
                    ["reference front", "best attainment surface", "median attainment surface"],
                    loc="outside lower center", ncol=3, frameon=False, fontsize="small")
         fig.suptitle(f"Attainment surfaces of the final archives on {inst}")
-        return save(fig, out, "attainment", formats=("png", "pdf"))[0]
+        return save(fig, out, "attainment", formats=formats)[0]
 
 
 def _axis(ref: an.Reference, i: int) -> str:
@@ -228,7 +231,8 @@ def _axis(ref: an.Reference, i: int) -> str:
 
 
 def convergence_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]], out: Path,
-                       styles: Mapping[str, Mapping[str, Any]]) -> Path | None:
+                       styles: Mapping[str, Mapping[str, Any]],
+                       formats: Sequence[str] = MO_FORMATS) -> Path | None:
     """Median (line) and quartiles (band) of the indicator difference against evaluations."""
     from .plots import figure_size, save, style
 
@@ -256,11 +260,11 @@ def convergence_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]],
                      f"values <= {FLOOR:g} drawn at {FLOOR:g})", fontsize="small")
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
-        return save(fig, out, "convergence", formats=("png", "pdf"))[0]
+        return save(fig, out, "convergence", formats=formats)[0]
 
 
-def ecdf_figure(ecdf: Mapping[str, Any], out: Path, styles: Mapping[str, Mapping[str, Any]], what: str
-                ) -> Path:
+def ecdf_figure(ecdf: Mapping[str, Any], out: Path, styles: Mapping[str, Mapping[str, Any]], what: str,
+                formats: Sequence[str] = MO_FORMATS) -> Path:
     from .plots import figure_size, save, style
 
     matplotlib, plt = _plt()
@@ -280,11 +284,12 @@ def ecdf_figure(ecdf: Mapping[str, Any], out: Path, styles: Mapping[str, Mapping
                      f"-10^-5 … -10^-4", fontsize="small")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
-        return save(fig, out, "biobj-ecdf", formats=("png", "pdf"))[0]
+        return save(fig, out, "biobj-ecdf", formats=formats)[0]
 
 
 def design_figure(inst: str, F: np.ndarray, X: np.ndarray | None, ref: an.Reference,
-                  variables: Sequence[str], lower: Any, upper: Any, out: Path) -> Path | None:
+                  variables: Sequence[str], lower: Any, upper: Any, out: Path,
+                  formats: Sequence[str] = MO_FORMATS) -> Path | None:
     """The runs' non-dominated union, coloured by the two design variables that change most along it."""
     from .plots import figure_size, save, style
 
@@ -313,13 +318,15 @@ def design_figure(inst: str, F: np.ndarray, X: np.ndarray | None, ref: an.Refere
             ax.set_title(f"coloured by {names[j]}", fontsize="small")
             ax.grid(True, alpha=0.3)
         fig.suptitle(f"The front in design terms on {inst}: non-dominated union of all final archives")
-        return save(fig, out, "front-designs", formats=("png", "pdf"))[0]
+        return save(fig, out, "front-designs", formats=formats)[0]
 
 
-def cd_figure(rk: Mapping[str, Any], out: Path, labels: Sequence[str]) -> Path | None:
+def cd_figure(rk: Mapping[str, Any], out: Path, labels: Sequence[str],
+              formats: Sequence[str] = MO_FORMATS) -> Path | None:
     from .suiteplots import cd_diagram
 
-    paths = cd_diagram(rk, out / "biobj-cd.png", title="final indicator difference", labels=labels)
+    paths = cd_diagram(rk, out / "biobj-cd.png", title="final indicator difference", labels=labels,
+                       formats=formats)
     return paths[0] if paths else None
 
 
@@ -329,7 +336,7 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
                        manifest: Mapping[str, Any] | None = None, context: str = "",
                        plots: bool = True, html: bool = False, latex_doc: bool = False,
                        families: Mapping[str, str] | None = None, weighting: str = "family",
-                       title: str = "") -> str:
+                       title: str = "", png_only: bool = False) -> str:
     """Write the multi-objective report of ``records`` into ``out``; return its terminal text.
 
     Files: per instance (in ``out/<instance>/`` when there are several) ``indicators``,
@@ -337,10 +344,12 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
     the ``attainment``, ``convergence`` and ``front-designs`` figures; at the top
     ``biobj-ranking`` and ``biobj-ert-targets`` tables, the ``biobj-ecdf`` and ``biobj-cd``
     figures, ``biobj-summary.json``, ``report.md`` and, when asked, ``report.html`` and
-    ``report-doc.tex``.
+    ``report-doc.tex``. Figures are PNG and PDF, or PNG only with ``png_only``.
     """
     from ..data.manifest import style_slots
-    from .plots import solver_styles
+    from .plots import figure_formats, solver_styles
+
+    formats = figure_formats(png_only, vector=("pdf",))
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -398,17 +407,17 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
             all_tables[f"{inst}/{name}"] = t
         images: list[tuple[Path, str]] = []
         if plots and ref is not None:
-            p = attainment_figure(inst, by, ref, d, styles)
+            p = attainment_figure(inst, by, ref, d, styles, formats)
             if p:
                 images.append((p, f"Best and median attainment surfaces of each solver's final archives "
                                   f"against the reference front on {inst}"))
         if plots and inst in tgroups:
-            p = convergence_figure(inst, tgroups[inst], d, styles)
+            p = convergence_figure(inst, tgroups[inst], d, styles, formats)
             if p:
                 images.append((p, f"Indicator difference against evaluations on {inst}: median and "
                                   f"interquartile band"))
         if plots and ref is not None:
-            p = design_figure(inst, F, X, ref, variables, pf.get("lower"), pf.get("upper"), d)
+            p = design_figure(inst, F, X, ref, variables, pf.get("lower"), pf.get("upper"), d, formats)
             if p:
                 images.append((p, f"The front in design terms on {inst}: every run's final non-dominated "
                                   f"points together, coloured by the design variables that change most"))
@@ -448,11 +457,11 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
     if plots:
         what = (f"{len(insts)} instances" + (", each family weighted equally" if weighting == "family"
                                                else "")) if multi else insts[0]
-        suite_items.append((ecdf_figure(ecdf, out, styles, what),
+        suite_items.append((ecdf_figure(ecdf, out, styles, what, formats),
                             "Runtime ECDF over COCO's bbob-biobj indicator-difference targets. "
                             + ecdf["weighting_note"]))
         if multi:
-            p = cd_figure(rk, out, labels)
+            p = cd_figure(rk, out, labels, formats)
             if p:
                 suite_items.append((p, "Critical-difference diagram of the final indicator difference"))
     ertall = ert_table("ERT per instance and target", ert, an.ERT_TARGETS)

@@ -513,7 +513,7 @@ def preload(plots: bool = True, problems: Sequence[tuple[str, Mapping[str, Any]]
 def write_report(path: str | Path, target: float | None = None, html: bool = False,
                  plots: bool = True, latex_doc: bool = False, run_ids: Any = None, *,
                  families: Mapping[str, str] | None = None, weighting: str = "family",
-                 jobs: int = 1, renderer: Renderer | None = None) -> str:
+                 jobs: int = 1, renderer: Renderer | None = None, png_only: bool = False) -> str:
     """Write every table (Markdown, CSV, LaTeX), ``summary.json`` and plots; return the terminal text.
 
     ``run_ids`` selects the records (see `select_records`). With one instance every file
@@ -530,6 +530,11 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
 
     Files of a kind not asked for this time (``report.html`` without ``html``,
     ``report-doc.tex`` without ``latex_doc``) are removed: they would describe older records.
+
+    Each figure is a PNG (which the Markdown report shows), a PDF (which ``report-doc.tex``
+    includes) and, per instance, an SVG (which ``report.html`` embeds); ``png_only`` writes the
+    PNGs alone, which the HTML page and the LaTeX document then show instead, and removes
+    older PDF and SVG files of those figures.
 
     ``jobs`` > 1 draws the figures in that many worker processes while the tables are
     written (`pkmbench.report.render.Renderer`); the files are the same as with ``jobs=1``.
@@ -556,11 +561,11 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
                                      [r for r in records if int(r.get("n_obj") or 1) > 1],
                                      manifest=store.manifest(), context=which, plots=plots, html=html,
                                      latex_doc=latex_doc, families=families, weighting=weighting,
-                                     title="pkmbench report: multi-objective runs")
+                                     title="pkmbench report: multi-objective runs", png_only=png_only)
         if not so:
             return mo_text
         return write_report(path, target, html, plots, latex_doc, so, families=families,
-                            weighting=weighting, jobs=jobs, renderer=renderer) + "\n\nMulti-objective runs (biobj/report.md):\n" + mo_text
+                            weighting=weighting, jobs=jobs, renderer=renderer, png_only=png_only) + "\n\nMulti-objective runs (biobj/report.md):\n" + mo_text
     skipped = store.skipped_summary() if hasattr(store, "skipped_summary") else None
     manifest = store.manifest()
     reps = instance_reports(records)
@@ -639,7 +644,7 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
                 tmap = {rep.name: st["target"]} if np.isfinite(st["target"]) else None
                 images = _Figures([renderer.submit(fn, *a, **kw) for fn, a, kw in _plots.figure_calls(
                     rep.records, idir, target=st["target"] if tmap else None, styles=styles,
-                    fbest=rep.f_star, title=f"{rep.name}")],
+                    fbest=rep.f_star, title=f"{rep.name}", formats=_plots.figure_formats(png_only))],
                     lambda im, rep=rep: _caption(im, rep.name) + _beaten_text(rep))
             head = rep.name if rep.name == rep.problem_name else f"{rep.name} ({rep.problem_name})"
             sections.append((head, [tables["summary"], images.part(0, 1), tables["statistics"],
@@ -667,7 +672,7 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
         if multi:
             suite_part = _suite_analysis(reps, out, styles if plots else None, plots, target,
                                          family_of=family_of, weighting=weighting, inst_stats=inst_stats,
-                                         precision=precision, renderer=renderer)
+                                         precision=precision, renderer=renderer, png_only=png_only)
             summary["suite"] = suite_part["summary"]
             for name, t in suite_part["tables"].items():
                 _write_table(out, name, t, None)
@@ -876,7 +881,7 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
                     weighting: str = "family",
                     inst_stats: Mapping[str, Mapping[str, Any]] | None = None,
                     precision: Mapping[str, float | None] | float | None = None,
-                    renderer: Renderer | None = None) -> dict[str, Any]:
+                    renderer: Renderer | None = None, png_only: bool = False) -> dict[str, Any]:
     """Runtime ECDF, data profiles, ERT per target and the ranking across instances; per family
     ERT and success against the dimension; the ECDF per dimension group.
 
@@ -989,21 +994,23 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
     view_images: list[_Figures] = []
     if plots:
         from . import suiteplots
+        from .plots import figure_formats
 
         draw = (renderer or Renderer(1)).submit
-        calls = [draw(suiteplots.runtime_ecdf_plot, ecdf, out / "ecdf", None, labels, styles=styles),
-                 draw(suiteplots.data_profile_plot, prof, out / "data-profiles", None, labels, styles=styles)]
+        kw = {"styles": styles, "formats": figure_formats(png_only, vector=suiteplots.SUITE_FORMATS[1:])}
+        calls = [draw(suiteplots.runtime_ecdf_plot, ecdf, out / "ecdf", None, labels, **kw),
+                 draw(suiteplots.data_profile_plot, prof, out / "data-profiles", None, labels, **kw)]
         if rank.get("mean_ranks") and len(rank["mean_ranks"]) >= 2:
-            calls.append(draw(suiteplots.cd_diagram, rank, out / "cd-diagram", None, labels, styles=styles))
+            calls.append(draw(suiteplots.cd_diagram, rank, out / "cd-diagram", None, labels, **kw))
         images.append(_Figures(calls, lambda p: _caption(p, "all instances") + f". {wnote}{bnote}", png_only=True))
         if any(len({r["dimension"] for r in plot_rows if r["family"] == f}) > 1 for f in family_of.values()):
             view_images.append(_Figures(
-                [draw(suiteplots.scaling_plot, plot_rows, out / "scaling", labels, styles=styles)],
+                [draw(suiteplots.scaling_plot, plot_rows, out / "scaling", labels, **kw)],
                 lambda p: "ERT / d against dimension d per family (COCO scaling graphs); x: target never reached"
                 + bnote, png_only=True))
         if len(by_group) > 1:
             view_images.append(_Figures(
-                [draw(suiteplots.ecdf_groups_plot, by_group, out / "ecdf-dimensions", labels, styles=styles)],
+                [draw(suiteplots.ecdf_groups_plot, by_group, out / "ecdf-dimensions", labels, **kw)],
                 lambda p: f"Runtime ECDF per dimension group and over all. {wnote}{bnote}", png_only=True))
     summary = {"ecdf": {lab: {"auc": d["auc"], "instances": d["instances"]} for lab, d in ecdf["solvers"].items()},
                "ranking": {k: rank.get(k) for k in ("mean_ranks", "test", "pairs", "cd", "note", "dropped",

@@ -22,9 +22,12 @@ from ..analysis import summary as stats
 from ..data.schema import reference_value
 from ..data.files import atomic_path
 
-__all__ = ["FONT_SIZE", "best_so_far", "convergence", "convergence_figure", "distribution",
+__all__ = ["FONT_SIZE", "FORMATS", "best_so_far", "convergence", "convergence_figure", "distribution",
            "distribution_figure", "figure_calls", "figure_size", "fixed_target", "fixed_target_figure", "instance_of",
-           "make_all", "mpl_text", "save", "solver_styles", "style"]
+           "figure_formats", "make_all", "mpl_text", "remove_other_formats", "save", "solver_styles", "style"]
+
+#: every format a figure can be written in (PNG, PDF for LaTeX, SVG for HTML), in that order
+FORMATS: tuple[str, ...] = ("png", "pdf", "svg")
 
 #: Font size (pt) of every text in pkmbench's figures; at the sizes of :func:`figure_size`
 #: the figures are included at 100 % (``width=\columnwidth`` or ``\textwidth``) and the text
@@ -357,7 +360,7 @@ def convergence_figure(records: Sequence[dict[str, Any]], *,
 def convergence(records: Sequence[dict[str, Any]], out: Path, *,
                 styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                 fbest: float | Mapping[str, float] | None = None, width: str = "page",
-                stem: str = "convergence", formats: Sequence[str] = ("png", "pdf", "svg")) -> list[Path]:
+                stem: str = "convergence", formats: Sequence[str] = FORMATS) -> list[Path]:
     """Best-so-far feasible f against evaluations: median (line) and interquartile band per group.
 
     Left (top at column width): f itself. Right: f - f* on a log scale, where f* is the
@@ -429,7 +432,7 @@ def distribution_figure(records: Sequence[dict[str, Any]], *,
 def distribution(records: Sequence[dict[str, Any]], out: Path, *,
                  styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                  width: str | None = None, stem: str = "distribution",
-                 formats: Sequence[str] = ("png", "pdf", "svg")) -> list[Path]:
+                 formats: Sequence[str] = FORMATS) -> list[Path]:
     """Final values per group: box plot (black median, quartile box, whiskers to 1.5 IQR) with
     every feasible run as a dot in the solver's colour and marker.
 
@@ -486,7 +489,7 @@ def fixed_target_figure(records: Sequence[dict[str, Any]], target: float | Mappi
 def fixed_target(records: Sequence[dict[str, Any]], out: Path, target: float | Mapping[str, float], *,
                  styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                  width: str = "column", stem: str = "fixed-target",
-                 formats: Sequence[str] = ("png", "pdf", "svg")) -> list[Path]:
+                 formats: Sequence[str] = FORMATS) -> list[Path]:
     """Fraction of a group's runs that reached ``f <= target`` against evaluations.
 
     ``target`` is one value or a mapping from group label or instance (:func:`instance_of`)
@@ -497,13 +500,22 @@ def fixed_target(records: Sequence[dict[str, Any]], out: Path, target: float | M
     return save(fig, out, stem, formats)
 
 
-def save(fig: Any, out: Path, stem: str, formats: Sequence[str] = ("png", "pdf", "svg")) -> list[Path]:
+def figure_formats(png_only: bool = False, vector: Sequence[str] = ("pdf", "svg")) -> tuple[str, ...]:
+    """The formats a report writes its figures in: PNG (the Markdown and, without SVG, the HTML
+    and LaTeX reports show it) and, unless ``png_only``, the ``vector`` ones (PDF for LaTeX, SVG
+    for HTML)."""
+    return ("png",) if png_only else ("png", *vector)
+
+
+def save(fig: Any, out: Path, stem: str, formats: Sequence[str] = FORMATS) -> list[Path]:
     """Write ``fig`` as ``out/<stem>.<format>`` at its own size (no cropping) and close it.
 
-    Returns the first file (``png`` by default); the others are written beside it.
+    Returns the first file (``png`` by default); the others are written beside it. A file of
+    that stem in another of `FORMATS` is removed (`remove_other_formats`).
     """
     out = Path(out)
     paths = [out / f"{stem}.{ext}" for ext in formats]
+    remove_other_formats(out / stem, formats)
     plt = load_pyplot()
     with _rc():
         for k, p in enumerate(paths):
@@ -513,6 +525,14 @@ def save(fig: Any, out: Path, stem: str, formats: Sequence[str] = ("png", "pdf",
                 fig.set_layout_engine("none")  # keep the first layout; the others just redraw
     plt.close(fig)
     return paths[:1]
+
+
+def remove_other_formats(stem: Path, formats: Sequence[str]) -> None:
+    """Remove ``<stem>.<ext>`` for each of `FORMATS` not in ``formats``: an older report's
+    figure, left beside the new one, would show other records."""
+    for ext in FORMATS:
+        if ext not in formats:
+            Path(f"{stem}.{ext}").unlink(missing_ok=True)
 
 
 def _metadata(suffix: str) -> dict[str, Any] | None:
@@ -530,7 +550,7 @@ def make_all(records: Sequence[dict[str, Any]], out: Path,
              target: float | Mapping[str, float] | None = None, *,
              styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
              fbest: float | Mapping[str, float] | None = None, prefix: str = "",
-             formats: Sequence[str] = ("png", "pdf", "svg")) -> list[Path]:
+             formats: Sequence[str] = FORMATS) -> list[Path]:
     """Every plot that the records support, with one style per solver across all of them.
 
     Writes ``<prefix>convergence``, ``<prefix>distribution`` and (with a ``target``)
@@ -550,7 +570,7 @@ def figure_calls(records: Sequence[dict[str, Any]], out: Path,
                  target: float | Mapping[str, float] | None = None, *,
                  styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                  fbest: float | Mapping[str, float] | None = None, prefix: str = "",
-                 formats: Sequence[str] = ("png", "pdf", "svg")
+                 formats: Sequence[str] = FORMATS
                  ) -> list[tuple[Callable[..., list[Path]], tuple[Any, ...], dict[str, Any]]]:
     """The calls :func:`make_all` makes, as ``(function, args, kwargs)`` in its order: each
     draws and saves one figure independently of the others (a report draws them on several

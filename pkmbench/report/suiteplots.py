@@ -1,4 +1,4 @@
-"""Cross-instance figures (PNG and PDF): runtime ECDF, data profiles, critical-difference diagram.
+"""Cross-instance figures (PNG, and PDF unless a report is PNG only): runtime ECDF, data profiles, critical-difference diagram.
 
 Each function takes the result of the matching :mod:`pkmbench.analysis` function, so a
 figure shows exactly the numbers a table prints. Colours, markers and line styles come
@@ -16,9 +16,13 @@ import numpy as np
 
 from ..analysis import core as analysis
 from ..data.files import atomic_path
+from .plots import remove_other_formats
 
 __all__ = ["runtime_ecdf_plot", "data_profile_plot", "cd_diagram", "cd_title", "scaling_plot", "ecdf_groups_plot",
            "make_suite_plots"]
+
+#: the formats of a cross-instance figure (``plots.figure_formats(png_only, vector=("pdf",))``)
+SUITE_FORMATS: tuple[str, ...] = ("png", "pdf")
 
 _FALLBACK = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442")
 
@@ -48,12 +52,13 @@ def _size(width: str = "column", aspect: float = 0.75) -> tuple[float, float]:
     return figure_size(width, aspect)
 
 
-def _save(fig: Any, path: Path) -> list[Path]:
+def _save(fig: Any, path: Path, formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
     path = Path(path).with_suffix("")
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_other_formats(path, formats)
     out = []
-    for ext in (".png", ".pdf"):
-        p = path.with_suffix(ext)
+    for ext in formats:
+        p = path.with_suffix(f".{ext}")
         with atomic_path(p) as tmp:
             fig.savefig(tmp, dpi=200, bbox_inches="tight")
         out.append(p)
@@ -76,7 +81,8 @@ def _marks(x: np.ndarray) -> list[int]:
 
 def runtime_ecdf_plot(ecdf: Mapping[str, Any], path: Path, title: str | None = None,
                       labels: Sequence[str] | None = None,
-                      styles: Mapping[str, Mapping[str, Any]] | None = None) -> list[Path]:
+                      styles: Mapping[str, Mapping[str, Any]] | None = None,
+                      formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
     """Runtime ECDF (from :func:`pkmbench.analysis.runtime_ecdf`): one line per solver.
 
     x: evaluations on a log axis; y: fraction of (instance, target, run) triples hit.
@@ -110,12 +116,13 @@ def runtime_ecdf_plot(ecdf: Mapping[str, Any], path: Path, title: str | None = N
                     transform=ax.transAxes, va="top", ha="left", fontsize="small")
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
-        return _save(fig, path)
+        return _save(fig, path, formats)
 
 
 def data_profile_plot(profiles: Mapping[str, Any], path: Path, title: str | None = None,
                       labels: Sequence[str] | None = None,
-                      styles: Mapping[str, Mapping[str, Any]] | None = None) -> list[Path]:
+                      styles: Mapping[str, Mapping[str, Any]] | None = None,
+                      formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
     """Data profiles (from :func:`pkmbench.analysis.data_profiles`): one panel per tolerance tau.
 
     x: budget in simplex gradients, evaluations / (d + 1), log axis; y: fraction of
@@ -147,12 +154,13 @@ def data_profile_plot(profiles: Mapping[str, Any], path: Path, title: str | None
         axes[0][0].set_ylabel("fraction of (instance, run) solved")
         axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
         fig.suptitle(f"Data profiles (Moré and Wild 2009), {_what(title, list(profiles['f0']))}", y=1.06)
-        return _save(fig, path)
+        return _save(fig, path, formats)
 
 
 def cd_diagram(ranking: Mapping[str, Any], path: Path, title: str | None = None,
                labels: Sequence[str] | None = None,
-               styles: Mapping[str, Mapping[str, Any]] | None = None) -> list[Path]:
+               styles: Mapping[str, Mapping[str, Any]] | None = None,
+               formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
     """Critical-difference diagram (Demšar 2006) of :func:`pkmbench.analysis.rank_solvers`.
 
     Drawn by ``scikit_posthocs.critical_difference_diagram`` from the mean ranks and the
@@ -185,7 +193,7 @@ def cd_diagram(ranking: Mapping[str, Any], path: Path, title: str | None = None,
                                        alpha=ranking["alpha"],
                                        color_palette={n: styles[n]["color"] for n in names})
         ax.set_title(cd_title(ranking, title), fontsize="small")
-        return _save(fig, path)
+        return _save(fig, path, formats)
 
 
 def cd_title(ranking: Mapping[str, Any], title: str | None = None) -> str:
@@ -207,7 +215,8 @@ def cd_title(ranking: Mapping[str, Any], title: str | None = None) -> str:
 
 def scaling_plot(rows: Sequence[Mapping[str, Any]], path: Path, labels: Sequence[str] | None = None,
                  note: str = "",
-                 styles: Mapping[str, Mapping[str, Any]] | None = None) -> list[Path]:
+                 styles: Mapping[str, Mapping[str, Any]] | None = None,
+                 formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
     """COCO's scaling graphs: per family one panel, ERT / d (log) against the dimension d, a line
     per solver; a dimension where a solver never reached the target is a cross at the top.
 
@@ -246,12 +255,13 @@ def scaling_plot(rows: Sequence[Mapping[str, Any]], path: Path, labels: Sequence
         axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
         fig.suptitle("ERT to the target against dimension, per family" + (f" ({note})" if note else ""),
                      y=1.08, fontsize="small")
-        return _save(fig, path)
+        return _save(fig, path, formats)
 
 
 def ecdf_groups_plot(ecdfs: Mapping[str, Mapping[str, Any]], path: Path,
                      labels: Sequence[str] | None = None,
-                     styles: Mapping[str, Mapping[str, Any]] | None = None) -> list[Path]:
+                     styles: Mapping[str, Mapping[str, Any]] | None = None,
+                     formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
     """Runtime ECDFs side by side, one panel per group of instances (``ecdfs``: group name ->
     :func:`pkmbench.analysis.runtime_ecdf` result), e.g. per dimension group and over all."""
     import matplotlib
@@ -281,7 +291,7 @@ def ecdf_groups_plot(ecdfs: Mapping[str, Mapping[str, Any]], path: Path,
             ax.grid(True, which="major", alpha=0.3)
         axes[0][0].set_ylabel("fraction of (instance, target, run) hit")
         axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
-        return _save(fig, path)
+        return _save(fig, path, formats)
 
 
 def make_suite_plots(records: Any, out: Path, title: str | None = None,
