@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -524,3 +525,40 @@ def test_docs_plugins_describes_every_attribute_of_the_counted_problem():
     assert len(public) >= 16
     missing = [n for n in public if f"`{n}`" not in contract and f"`{n}(" not in contract]
     assert missing == []
+
+
+def test_a_backend_that_writes_into_the_working_directory_on_import_leaves_it_alone(tmp_path, monkeypatch):
+    """A solver whose backend, when imported, writes a file into the working directory and adds an
+    INFO handler to the root logger (pyswarms does both: ``report.log``): its warm check imports
+    it first, and neither the file nor the handler is left behind.
+    catches: the checks' backend import run in the caller's directory (0.3 before this: a
+    ``report.log`` in the repository, and every INFO record of the test process written to it)."""
+    import logging
+
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "pkmb_noisy_backend.py").write_text(
+        "import logging, pathlib\n"
+        "pathlib.Path('noisy.log').write_text('imported')\n"
+        "logging.getLogger().addHandler(logging.FileHandler('noisy.log'))\n"
+        "logging.getLogger().setLevel(logging.INFO)\n")
+    monkeypatch.syspath_prepend(str(lib))
+    here = tmp_path / "here"
+    here.mkdir()
+    monkeypatch.chdir(here)
+
+    class Noisy(pkmbench.Solver):
+        name = "noisy-backend"
+        description = "random search; infeasible: penalty"
+        requires = ("pkmb_noisy_backend",)
+
+        def _minimize(self, problem, budget, rng):
+            problem.evaluate(problem.lower + rng.random((budget, problem.dim)) * (problem.upper - problem.lower))
+            return {}
+
+    root = logging.getLogger()
+    before = (list(root.handlers), root.level)
+    [warm] = [c for name, c in solver_checks(Noisy, BUDGET) if name == "check_solver_warm"]
+    warm()
+    assert "pkmb_noisy_backend" in sys.modules  # it was imported ...
+    assert list(here.iterdir()) == [] and (list(root.handlers), root.level) == before  # ... and left nothing
