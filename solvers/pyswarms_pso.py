@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import logging
-import os
-import tempfile
 from typing import Any, ClassVar
 
 import numpy as np
@@ -12,7 +10,7 @@ import numpy as np
 from pkmbench import Param, Solver
 from pkmbench.plugin import penalty
 
-from pkmbench.plugin import isolated_global_rng
+from pkmbench.plugin import isolated_global_rng, quiet_imports
 
 __all__ = ["PyswarmsPSO", "import_pyswarms", "isolated_global_rng", "iterations", "with_end_inertia"]
 
@@ -25,32 +23,18 @@ def import_pyswarms() -> Any:
 
     Every pyswarms ``Reporter`` (several are made on import, more by each optimizer)
     reconfigures the root logger with a console handler and a ``report.log`` file in
-    the working directory. The import runs in a temporary directory with the root
-    logger's handlers and level restored afterwards, and ``Reporter._setup_logger``
-    is then made a no-op, so later optimizers leave logging and the directory alone.
+    the working directory. The import runs inside `pkmbench.plugin.quiet_imports` (a
+    temporary directory; the logging set-up put back afterwards), and
+    ``Reporter._setup_logger`` is then made a no-op, so later optimizers leave logging and
+    the directory alone.
     """
     import sys
 
     if "pyswarms" in sys.modules and getattr(sys.modules["pyswarms"], "_pkmbench_quiet", False):
         return sys.modules["pyswarms"]
-    root = logging.getLogger()
-    handlers, level = list(root.handlers), root.level
-    cwd = os.getcwd()
-    with tempfile.TemporaryDirectory() as tmp:
-        os.chdir(tmp)
-        try:
-            import pyswarms
-            from pyswarms.utils.reporter import Reporter
-        finally:
-            os.chdir(cwd)
-            for h in list(root.handlers):
-                if h not in handlers:
-                    root.removeHandler(h)
-                    h.close()
-            for h in handlers:  # dictConfig dropped (and flushed) the caller's handlers
-                if h not in root.handlers:
-                    root.addHandler(h)
-            root.setLevel(level)
+    with quiet_imports():
+        import pyswarms
+        from pyswarms.utils.reporter import Reporter
     Reporter._setup_logger = lambda self, path=None: None  # no root logger, no report.log
     for name in list(logging.Logger.manager.loggerDict):
         if name.startswith("pyswarms"):

@@ -528,37 +528,47 @@ def test_docs_plugins_describes_every_attribute_of_the_counted_problem():
 
 
 def test_a_backend_that_writes_into_the_working_directory_on_import_leaves_it_alone(tmp_path, monkeypatch):
-    """A solver whose backend, when imported, writes a file into the working directory and adds an
-    INFO handler to the root logger (pyswarms does both: ``report.log``): its warm check imports
-    it first, and neither the file nor the handler is left behind.
-    catches: the checks' backend import run in the caller's directory (0.3 before this: a
-    ``report.log`` in the repository, and every INFO record of the test process written to it)."""
+    """A solver whose backend, when imported, writes a file into the working directory and calls
+    ``logging.config.dictConfig`` (pyswarms does both: ``report.log``, every existing handler of the
+    root logger dropped, every existing logger disabled): its warm check imports it first, and the
+    directory, the caller's handler and logger, and the root level are as they were. The backend
+    lies in the working directory itself, found through ``''`` on ``sys.path`` (``python -c``, a
+    notebook): the check must still import it.
+    catches: the checks' backend import run in the caller's directory (a ``report.log`` in the
+    repository, every INFO record of the test process written to it); the caller's handler not put
+    back after dictConfig dropped it; a logger left disabled; the import failing silently because
+    the temporary directory hid a backend found through ``''`` (the reviewer's finding)."""
     import logging
 
-    lib = tmp_path / "lib"
-    lib.mkdir()
-    (lib / "pkmb_noisy_backend.py").write_text(
-        "import logging, pathlib\n"
-        "pathlib.Path('noisy.log').write_text('imported')\n"
-        "logging.getLogger().addHandler(logging.FileHandler('noisy.log'))\n"
-        "logging.getLogger().setLevel(logging.INFO)\n")
-    monkeypatch.syspath_prepend(str(lib))
     here = tmp_path / "here"
     here.mkdir()
+    (here / "pkmb_noisy_backend.py").write_text(
+        "import logging.config, pathlib\n"
+        "pathlib.Path('noisy.log').write_text('imported')\n"
+        "logging.config.dictConfig({'version': 1, 'handlers': {'f': {'class': 'logging.FileHandler',"
+        " 'filename': 'noisy.log'}}, 'root': {'handlers': ['f'], 'level': 'INFO'}})\n")
     monkeypatch.chdir(here)
-
-    class Noisy(pkmbench.Solver):
-        name = "noisy-backend"
-        description = "random search; infeasible: penalty"
-        requires = ("pkmb_noisy_backend",)
-
-        def _minimize(self, problem, budget, rng):
-            problem.evaluate(problem.lower + rng.random((budget, problem.dim)) * (problem.upper - problem.lower))
-            return {}
-
+    monkeypatch.setattr(sys, "path", ["", *sys.path])
+    mine, lib_logger = logging.NullHandler(), logging.getLogger("pkmb.some.library")
     root = logging.getLogger()
-    before = (list(root.handlers), root.level)
-    [warm] = [c for name, c in solver_checks(Noisy, BUDGET) if name == "check_solver_warm"]
-    warm()
-    assert "pkmb_noisy_backend" in sys.modules  # it was imported ...
-    assert list(here.iterdir()) == [] and (list(root.handlers), root.level) == before  # ... and left nothing
+    root.addHandler(mine)
+    try:
+        class Noisy(pkmbench.Solver):
+            name = "noisy-backend"
+            description = "random search; infeasible: penalty"
+            requires = ("pkmb_noisy_backend",)
+
+            def _minimize(self, problem, budget, rng):
+                problem.evaluate(problem.lower + rng.random((budget, problem.dim)) * (problem.upper - problem.lower))
+                return {}
+
+        before = (list(root.handlers), root.level)
+        [warm] = [c for name, c in solver_checks(Noisy, BUDGET) if name == "check_solver_warm"]
+        warm()
+        assert "pkmb_noisy_backend" in sys.modules  # it was imported, from the working directory ...
+        assert sorted(p.name for p in here.iterdir()) == ["pkmb_noisy_backend.py"]  # ... and left nothing
+        assert (list(root.handlers), root.level) == before and mine in root.handlers
+        assert not lib_logger.disabled and sys.path[0] == ""
+    finally:
+        root.removeHandler(mine)
+        sys.modules.pop("pkmb_noisy_backend", None)

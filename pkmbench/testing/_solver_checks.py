@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import logging
 import math
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -15,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BudgetExhausted
+from ..plugin.backends import quiet_imports
 from ..plugin.globalrng import canary_breach, preserved_global_rng, set_canary
 from ..plugin.problem import Problem
 from ..plugin.solver import Solver
@@ -116,33 +114,19 @@ def _probe(s: _Subject, toy: type[CountingToy] | None = None, seed: int = 0) -> 
 
 def _import_backends(cls: type) -> None:
     """Import a solver's ``requires`` first, leaving the global random states, the working
-    directory's files and the root logger as they were.
+    directory's files and the logging set-up as they were (`pkmbench.plugin.quiet_imports`).
 
     Some backends draw from ``np.random`` when imported (nevergrad does), once per
     process; the checks judge a run, which must not depend on whether it was the first.
-    Some write into the working directory or configure the root logger when imported
-    (pyswarms writes ``report.log`` and sends every INFO record of the process there): the
-    imports run in a temporary directory, and the root logger's handlers and level are put back.
+    Some write into the working directory or configure logging when imported (pyswarms writes
+    ``report.log`` and sends every INFO record of the process there).
     """
-    root = logging.getLogger()
-    handlers, level, cwd = list(root.handlers), root.level, os.getcwd()
-    with preserved_global_rng(), tempfile.TemporaryDirectory(prefix="pkmbench-check-") as tmp:
-        os.chdir(tmp)
-        try:
-            for mod in getattr(cls, "requires", ()):
-                try:
-                    importlib.import_module(mod)
-                except Exception:  # reported by check_solver_available
-                    pass
-        finally:
-            os.chdir(cwd)
-            for h in [h for h in root.handlers if h not in handlers]:
-                root.removeHandler(h)
-                h.close()
-            for h in handlers:
-                if h not in root.handlers:
-                    root.addHandler(h)
-            root.setLevel(level)
+    with preserved_global_rng(), quiet_imports():
+        for mod in getattr(cls, "requires", ()):
+            try:
+                importlib.import_module(mod)
+            except Exception:  # reported by check_solver_available
+                pass
 
 
 def _spec(problem: Problem, solver: Solver, budget: int, run_index: int) -> Any:

@@ -1,0 +1,54 @@
+"""Importing a solver's backend without what some libraries do to their importer when imported."""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+__all__ = ["quiet_imports"]
+
+
+@contextmanager
+def quiet_imports() -> Iterator[None]:
+    """A block whose imports leave the working directory's files and the logging set-up as they were.
+
+    Some libraries write into the working directory or configure logging when imported (pyswarms
+    writes ``report.log`` there and calls ``logging.config.dictConfig``, which drops the root
+    logger's handlers, disables every existing logger and sends every INFO record of the process
+    to that file). Inside the block the working directory is a new temporary one (``sys.path``'s
+    relative entries, ``''`` among them, are made absolute meanwhile, so that what the caller could
+    import stays importable); afterwards the directory, ``sys.path``'s relative entries, the root
+    logger's handlers and level, and the ``disabled`` flag of every logger are put back. The working
+    directory is the process's: do not run other threads' file work in parallel with the block.
+    """
+    root = logging.getLogger()
+    handlers, level = list(root.handlers), root.level
+    disabled = {name: lg.disabled for name, lg in logging.Logger.manager.loggerDict.items()
+                if isinstance(lg, logging.Logger)}
+    cwd = os.getcwd()
+    relative = {os.path.abspath(p): p for p in sys.path if isinstance(p, str) and not os.path.isabs(p)}
+    sys.path[:] = [os.path.abspath(p) if isinstance(p, str) and not os.path.isabs(p) else p for p in sys.path]
+    try:
+        with tempfile.TemporaryDirectory(prefix="pkmbench-import-") as tmp:
+            os.chdir(tmp)
+            try:
+                yield
+            finally:
+                os.chdir(cwd)
+    finally:
+        sys.path[:] = [relative.get(p, p) if isinstance(p, str) else p for p in sys.path]
+        for h in [h for h in root.handlers if h not in handlers]:
+            root.removeHandler(h)
+            h.close()
+        for h in handlers:  # dictConfig removed (and flushed) the caller's handlers
+            if h not in root.handlers:
+                root.addHandler(h)
+        root.setLevel(level)
+        for name, was in disabled.items():
+            lg = logging.Logger.manager.loggerDict.get(name)
+            if isinstance(lg, logging.Logger):
+                lg.disabled = was
