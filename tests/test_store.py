@@ -408,3 +408,19 @@ def test_stored_and_read_messages_are_capped(tmp_path):
         fh.write(_line(_rec(1, message="z" * (MAX_MESSAGE + 5))))
     [rec] = [r for r in store.records() if r["run_id"] == "r001"]
     assert rec["message"] == "z" * MAX_MESSAGE + " ... [5 more characters cut]"
+
+
+def test_the_manifest_has_the_mode_a_plain_open_gives(tmp_path):
+    """The new user's finding: manifest.json was -rw------- (tempfile.mkstemp) while every other file
+    of a results directory was -rw-r--r--, so a colleague sharing the folder could not read it.
+    catches: the manifest written through mkstemp's 0o600."""
+    import stat
+
+    store = ResultsStore(tmp_path / "res")
+    store.prepare({"command": "pkmbench run (test)"})
+    umask = os.umask(0)
+    os.umask(umask)
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert stat.S_IMODE(plain.stat().st_mode) == 0o666 & ~umask
+    assert stat.S_IMODE(store.manifest_path.stat().st_mode) == 0o666 & ~umask

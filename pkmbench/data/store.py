@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError, StoreError
+from .files import atomic_write
 from .schema import MAX_MESSAGE, RUN_IDENTITY, canonical, json_safe, run_id, short_text
 
 __all__ = ["ResultsStore", "StoreError", "machine_info", "record_problem"]
@@ -427,19 +428,9 @@ class ResultsStore:
                          "a new one was started")
 
     def _write_atomic(self, dest: Path, text: str) -> None:
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, dest)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        # files.atomic_write: the mode a plain open() gives (tempfile.mkstemp's 0o600 made
+        # manifest.json readable by its owner alone, unlike every other file of the directory)
+        atomic_write(dest, text)
         self._fsync_dir()
 
     def _fsync_dir(self) -> None:
