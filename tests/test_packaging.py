@@ -57,6 +57,9 @@ def test_wheel_contains_every_module_under_namespaced_names(tmp_path):
     assert expected - names == set()
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"pkmbench", "pkmbench_problems", "pkmbench_solvers"}
+    metadata = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
+    assert "License-Expression: BSD-3-Clause" in metadata.splitlines()  # the SPDX form (setuptools >= 77)
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)  # the text BSD-3 asks to ship
     entry_points = next(n for n in names if n.endswith("entry_points.txt"))
     text = zipfile.ZipFile(wheel).read(entry_points).decode()
     assert "crc-eai = pkmbench_problems.crc_eai:CrcEai" in text
