@@ -200,6 +200,9 @@ BAD = [
     (["check", "paper-nms", "--budget", "abc"],
      "--budget 'abc' is not accepted; expected an integer >= 8 (evaluations per solver run"),
     (["check", "paper-nms", "--budget", "1.5"], "--budget '1.5' is not accepted; expected an integer >= 8"),
+    # catches: pkmbench report --jobs passed to int() unchecked (a traceback) or 0 taken as one process
+    (["report", ".", "--jobs", "0"], "--jobs '0' is not accepted; expected auto or an integer >= 1"),
+    (["report", ".", "--jobs", "two"], "--jobs 'two' is not accepted; expected auto or an integer >= 1"),
 ]
 
 

@@ -22,8 +22,8 @@ def mo_results(tmp_path_factory):
                        out=out, seeds=2, budget=300, report=False)
     from pkmbench.report import write_report
 
-    # PNG only: the page and the document show the PNGs (the PDF figures of a LaTeX document are
-    # compiled in tests/test_latex.py)
+    # PNG only: the page and the document show the PNGs (a document including PDF figures is
+    # compiled in tests/test_latex.py; the MO report's PDFs are checked in tests/test_mo_report.py)
     write_report(out, html=True, latex_doc=True, png_only=True)
     assert list(out.rglob("*.pdf")) == [] and len(list(out.rglob("*.png"))) >= 4
     return out

@@ -274,6 +274,53 @@ def test_a_mixed_directory_gets_both_reports(tmp_path):
     assert "Multi-objective runs (biobj/report.md)" in text
 
 
+def test_each_kind_of_figure_gets_its_formats_and_png_only_reaches_every_one(tmp_path):
+    """Two single-objective instances and one MO run in one directory, reported by default and then
+    with ``png_only``: the per-instance figures PNG, PDF and SVG; the cross-instance ones (top) and
+    the MO ones (biobj/) PNG and PDF; then PNG alone everywhere, the older vector files gone, the
+    HTML page and the LaTeX documents showing the PNGs.
+    catches (the reviewer's mutants that passed every other test): png_only dropped from the mixed
+    directory's second call, the suite or MO figures forced to PNG by default, the stale-file
+    removal missing for the suite figures; a page or document pointing at a file that is gone."""
+    import re
+
+    from test_plots import three_solvers
+
+    from pkmbench.report.build import write_report
+
+    mo_run = rec("orthoglide-cube-biobj", "near", 0, [[5, 0.3]], F=[[1.2, 9.0]], problem="orthoglide-cube-biobj")
+    with open(tmp_path / "runs.jsonl", "w") as fh:
+        for r in three_solvers(1.0, solvers=("alpha", "beta")) + three_solvers(5.0, solvers=("alpha", "beta")) + [mo_run]:
+            fh.write(json.dumps(r) + "\n")
+
+    def suffixes(d):
+        out = {}
+        for f in d.glob("*"):
+            if f.suffix in (".png", ".pdf", ".svg"):
+                out.setdefault(f.stem, set()).add(f.suffix)
+        return out
+
+    write_report(tmp_path, run_ids="all")
+    inst = sorted(d for d in tmp_path.iterdir() if d.is_dir() and d.name.startswith("toy-sphere"))
+    assert len(inst) == 2
+    for d in inst:
+        assert suffixes(d) == {s: {".png", ".pdf", ".svg"} for s in ("convergence", "distribution", "fixed-target")}
+    top = suffixes(tmp_path)
+    assert {"ecdf", "data-profiles"} <= set(top) and set(map(frozenset, top.values())) == {
+        frozenset({".png", ".pdf"})}
+    mo = suffixes(tmp_path / "biobj")
+    assert {"attainment", "biobj-ecdf"} <= set(mo) and set(map(frozenset, mo.values())) == {frozenset({".png", ".pdf"})}
+    write_report(tmp_path, run_ids="all", png_only=True, html=True, latex_doc=True)
+    for d in [*inst, tmp_path, tmp_path / "biobj"]:
+        assert set(map(frozenset, suffixes(d).values())) == {frozenset({".png"})}, d
+    assert set(suffixes(tmp_path)) == set(top) and set(suffixes(tmp_path / "biobj")) == set(mo)
+    for page in (tmp_path / "report.html", tmp_path / "biobj" / "report.html"):
+        assert "data:image/svg" not in page.read_text() and "data:image/png;base64," in page.read_text()
+    for doc in (tmp_path / "report-doc.tex", tmp_path / "biobj" / "report-doc.tex"):
+        shown = re.findall(r"\\includegraphics\[[^]]*\]\{([^}]*)\}", doc.read_text())
+        assert shown and all(s.endswith(".png") and (doc.parent / s).exists() for s in shown), shown
+
+
 def test_the_mo_report_asks_a_third_party_plugin_in_an_isolated_child(tmp_path, capsys):
     """A third-party bi-objective problem (defined here, so not built in) records the process that
     constructs it and answers ``pareto_reference``: the MO report must ask it in a child process

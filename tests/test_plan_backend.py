@@ -16,8 +16,16 @@ def test_a_solver_without_its_backend_is_one_line_before_anything_runs(monkeypat
     ConfigError) naming the solver and the missing import, before anything is written.
     catches: a plan that does not look at `Solver.available()` (the runs then fail one by one)."""
     cls = solvers.get("scipy-de")
-    monkeypatch.setattr(cls, "requires", ("no_such_backend_xyz",))
-    with pytest.raises(ConfigError, match=r"solver 'scipy-de' needs 'no_such_backend_xyz', which is not installed"):
+    monkeypatch.setattr(cls, "requires", ("scipy", "no_such_backend_xyz"))
+    with pytest.raises(ConfigError, match=r"^solver 'scipy-de' needs 'no_such_backend_xyz', not installed "
+                                          r"here: install 'no_such_backend_xyz', or choose another solver"):
+        plan(BenchmarkConfig([Instance("d", "delta-cyl")], ["scipy-de"], seeds=1, budget=5))
+    # a backend that pkmbench's metadata names in an extra: the pip command of that extra (the new
+    # user's finding: "needs 'nlopt', 'scipy', which is not installed" named an installed package and no
+    # command); catches: the installed requirement named, the extra not found in the metadata
+    monkeypatch.setattr(cls, "requires", ("scipy", "nlopt.fake_submodule", "cma.fake_submodule"))
+    with pytest.raises(ConfigError, match=r"needs 'nlopt.fake_submodule', 'cma.fake_submodule', not installed "
+                                          r"here: pip install \"pkmbench\[nlopt,cma\]\", or choose"):
         plan(BenchmarkConfig([Instance("d", "delta-cyl")], ["scipy-de"], seeds=1, budget=5))
     monkeypatch.undo()
     assert plan(BenchmarkConfig([Instance("d", "delta-cyl")], ["scipy-de"], seeds=1, budget=5)).count == 1

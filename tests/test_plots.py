@@ -178,6 +178,38 @@ def test_regret_panel_uses_each_instances_own_best():
     assert "f*" in fig.axes[1].get_ylabel() and fig.axes[0].get_xlabel() == "evaluations"
 
 
+def test_a_solver_whose_quartiles_are_never_feasible_gets_an_empty_regret_panel(tmp_path):
+    """The reviewer's finding (also at e9be184): ``pkmbench run --problem delta-cyl --solvers scipy-nm
+    --seeds 2 --budget 200`` exited 70, "Data cannot be log-scaled": of two runs one never found a
+    feasible design, so every quartile curve is infinite and the log panel had no data. The figure
+    is drawn, with no regret curve and a note on the panel.
+    catches: the log axis autoscaled on nothing (the ValueError), a curve drawn from the one feasible run."""
+    records = [rec("alpha", 0, [[5, 2.0], [50, 1.0]], 100), rec("alpha", 1, [], 100)]
+    fig = plots.convergence_figure(records)
+    regret = [ln for ln in fig.axes[1].lines if ln.get_label().startswith("_alpha")]
+    assert regret and all(not np.isfinite(np.asarray(ln.get_ydata(), dtype=float)).any() for ln in regret)
+    assert [[t.get_text() for t in ax.texts] for ax in fig.axes] == [["no quartile feasible yet"]] * 2
+    [png] = plots.save(fig, tmp_path, "convergence", formats=("png",))  # the draw that raised
+    assert png.stat().st_size > 0
+    # beside a solver with feasible quartiles: its curves are drawn, the other's still fail nothing
+    beta = [rec("beta", 0, [[5, 3.0], [60, 1.5]], 100), rec("beta", 1, [[5, 3.0], [60, 1.2]], 100)]
+    fig = plots.convergence_figure(records + beta)
+    assert len(fig.axes[1].texts) == 0 and np.isfinite(_final_regret(fig, "beta"))
+    plots.save(fig, tmp_path, "both", formats=("png", "pdf", "svg"))
+
+
+def test_save_removes_other_formats_only_when_asked(tmp_path):
+    """``plots.save`` is public: a user's own ``convergence.pdf`` beside a PNG-only call stays; a report
+    (``remove_stale=True``) removes it, since it would show an older figure.
+    catches: the public function deleting files by default (the reviewer's finding), or a report not."""
+    records = three_solvers()
+    plots.convergence(records, tmp_path, formats=("png", "pdf"))
+    plots.convergence(records, tmp_path, formats=("png",))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["convergence.pdf", "convergence.png"]
+    plots.convergence(records, tmp_path, formats=("png",), remove_stale=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["convergence.png"]
+
+
 def test_distribution_median_is_a_black_line_at_the_median():
     records = three_solvers()  # alpha finals 3, 4, 5; beta 4, 5, 6; gamma 5, 6, 7
     fig = plots.distribution_figure(records)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import re
 import statistics
 
 import pytest
@@ -77,24 +76,31 @@ def test_summary_statistics_from_records_by_hand(results, capsys):
     html = (results / "report.html").read_text()
     assert "data:image/png;base64," in html
     assert 'src="http' not in html and "src='http" not in html
-    # --png-only again: the vector files of the first report go (they would show older records)
-    # and the page and the LaTeX document show the PNGs
-    figures = {p.stem for p in results.glob("*.png")}
-    assert {p.stem for p in results.glob("*.svg")} == figures and {p.stem for p in results.glob("*.pdf")} == figures
-    code, _, err = invoke(capsys, "report", str(results), "--target", "2.0", "--html", "--latex-doc", "--png-only")
+
+
+def test_a_page_not_asked_for_again_is_removed_and_the_terminal_says_so(results, capsys):
+    """The new user's finding: ``pkmbench report DIR`` without --html removed the report.html of an
+    earlier --html run without a word. It is still removed (it would show older records), and the
+    terminal says so and how to get it back; the last line names the file to open.
+    catches: a stale page kept, or removed silently."""
+    (results / "report.html").write_text("<html>older</html>")
+    (results / "report-doc.tex").write_text("older")
+    code, text, err = invoke(capsys, "report", str(results), "--no-plots")
     assert code == 0, err
-    assert {p.stem for p in results.glob("*.png")} == figures
-    assert list(results.glob("*.svg")) == list(results.glob("*.pdf")) == []
-    html = (results / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == len(figures) and "data:image/svg" not in html
-    doc = (results / "report-doc.tex").read_text()
-    assert sorted(re.findall(r"\\includegraphics\[[^]]*\]\{([^}]*)\}", doc)) == sorted(f"{s}.png" for s in figures)
+    assert not (results / "report.html").exists() and not (results / "report-doc.tex").exists()
+    lines = text.splitlines()
+    assert f"removed the older {results / 'report.html'} (it showed older records); --html writes it again" in lines
+    assert f"removed the older {results / 'report-doc.tex'} (it showed older records); --latex-doc writes it again" in lines
+    assert lines[-1] == f"report: {results / 'report.md'}"
+    code, text, _ = invoke(capsys, "report", str(results), "--no-plots")
+    assert "removed the older" not in text  # nothing to remove: no line
 
 
 @pytest.mark.slow
 def test_two_toy_problems_each_get_their_own_names_and_no_paper_words(toy, tmp_path, capsys):
     """catches: one problem's column names or paper words in another's files, the wrong f* source,
-    and (check_suite_tables, check_png) the suite tables' numbers and the suite figures."""
+    (check_suite_tables, check_png) the suite tables' numbers and the suite figures, and a PDF or
+    SVG written despite --png-only (per instance or across them)."""
     out = tmp_path / "two"
     code, text, err = invoke(capsys, "run", "--problem", "toy-sphere,toy-constrained", "--solvers",
                              "toy-random", "--seeds", "3", "--budget", "60", "--out", str(out), "--png-only")

@@ -68,7 +68,7 @@ def test_sections_show_figures_in_order_with_their_captions():
     r = Renderer(1)
     first = _Figures([r.submit(lambda: [Path("a.png")]), r.submit(lambda: [Path("b.png")])],
                      lambda p: f"cap {p.stem}")
-    suite = _Figures([r.submit(lambda: [Path("e.png"), Path("e.pdf")])], lambda p: "suite", png_only=True)
+    suite = _Figures([r.submit(lambda: [Path("e.png"), Path("e.pdf")])], lambda p: "suite", pngs_of_each=True)
     out = _expanded([("inst", ["T1", first.part(0, 1), "T2", first.part(1)]), ("all", ["R", suite])])
     assert out == [("inst", ["T1", (Path("a.png"), "cap a"), "T2", (Path("b.png"), "cap b")]),
                    ("all", ["R", (Path("e.png"), "suite")])]

@@ -68,7 +68,11 @@ def list_cmd(kind: str | None) -> None:
             continue
         click.echo(f"{reg.kind}s:")
         for name, cls in reg.load_all().items():
-            avail = "" if getattr(cls, "available", lambda: True)() else "  [backend not installed]"
+            avail = ""
+            if not getattr(cls, "available", lambda: True)():
+                from ..run.plan import install_hint
+
+                avail = f"  [backend not installed: {install_hint(cls)}]"
             click.echo(f"  {name}: {cls.description}{avail}")
             if reg.kind == "suite":
                 try:
@@ -82,7 +86,9 @@ def list_cmd(kind: str | None) -> None:
                 click.echo(f"      own budget (--budget own): "
                            f"{budget if budget is not None else 'own termination'}")
             else:
-                click.echo(f"      default budget: {budget if budget is not None else 'none declared'}")
+                click.echo("      default budget: " + (str(budget) if budget is not None else
+                                                     "none for the class (an instance may set its own; "
+                                                     "the suites list theirs)"))
             attr = "options" if reg.kind == "solver" else "parameters"
             for key, p in getattr(cls, attr).items():
                 click.echo(f"      {key} = {p.default!r}  ({p.domain()}) {p.doc}")
@@ -252,6 +258,7 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
 
     if rerun and reuse_stale:
         raise ConfigError("--rerun and --reuse-stale contradict each other; give one")
+    _check_figure_options(report["plots"], report["png_only"])
     if timeout is not None and not (timeout > 0):
         raise ConfigError(f"--timeout {timeout!r} is not accepted; expected a number of seconds > 0")
     if max_memory is not None and max_memory < 16:
@@ -283,7 +290,8 @@ def _run(problem: str | None, suite: str | None, solvers_text: str, seeds: int, 
             text = write_report(path=outdir, run_ids=res["ids"], renderer=renderer, **report)
     click.echo(text)
     failed = res["failed"]
-    click.echo(f"\n{res['planned']} runs ({len(failed)} failed); results in {outdir}")
+    click.echo(f"\n{res['planned']} runs ({len(failed)} failed); results in {outdir}; "
+               f"report: {_report_file(outdir, report['html'])}")
     for r in failed[:5]:
         click.echo(f"  failed: {r['instance']} {r['solver']} run {r['run_index']}: "
                    f"[{r.get('stop_reason')}] {r['message']}")
@@ -301,6 +309,23 @@ def _report_jobs(jobs: str) -> int:
     return max(1, min(n, usable_cores()))
 
 
+def _report_file(outdir: Path, html: bool) -> Path:
+    """The file a reader opens first: report.html when asked for, else report.md."""
+    return Path(outdir) / ("report.html" if html else "report.md")
+
+
+def _check_figure_options(plots: bool, png_only: bool) -> None:
+    if png_only and not plots:
+        raise ConfigError("--png-only and --no-plots contradict each other (--no-plots draws no figure); give one")
+
+
+def _report_jobs_option(ctx: Any, param: Any, text: str) -> int:
+    """``pkmbench report --jobs``: auto or an integer >= 1, as `_report_jobs` counts it."""
+    if text.strip() != "auto" and not text.strip().isdigit() or text.strip() == "0":
+        raise ConfigError(f"--jobs {text!r} is not accepted; expected auto or an integer >= 1")
+    return _report_jobs(text.strip())
+
+
 def _progress() -> Any:
     from .progress import Progress
 
@@ -308,8 +333,9 @@ def _progress() -> Any:
 
 
 _PNG_ONLY = click.option("--png-only", is_flag=True,
-                         help="Write the figures as PNG only (no PDF or SVG; report.html and "
-                              "report-doc.tex then show the PNGs): the report in less time.")
+                         help="Write the figures as PNG only, in less time: no PDF or SVG, and the "
+                              "older PDF and SVG files of these figures are removed (report.html and "
+                              "report-doc.tex then show the PNGs).")
 
 
 def _run_options(f: Any) -> Any:
@@ -352,8 +378,9 @@ def _run_options(f: Any) -> Any:
                      help="Reuse stored runs made by other pkmbench/plugin/backend versions."),
         click.option("--target", default=None, callback=_finite_target,
                      help="Absolute target f for ERT (default: 1e-3 relative to each instance's f*)."),
-        click.option("--plots/--no-plots", default=True, show_default=True),
-        click.option("--html", is_flag=True, help="Also write a one-page report.html."),
+        click.option("--plots/--no-plots", default=True, show_default=True, help="Draw the figures."),
+        click.option("--html", is_flag=True,
+                     help="Also write a one-page report.html (without it, an older one is removed)."),
         click.option("--latex-doc", is_flag=True, help="Also write report-doc.tex, one compilable document."),
         _PNG_ONLY,
     ]
@@ -430,12 +457,15 @@ def eval_cmd(problem: str, param: tuple[str, ...], as_json: bool, x: tuple[str, 
               help="Absolute target f for ERT (default: 1e-3 relative to each instance's f*).")
 @click.option("--all", "everything", is_flag=True,
               help="Report every stored run (default: the runs the last run command planned).")
-@click.option("--html", is_flag=True)
+@click.option("--html", is_flag=True, help="Also write a one-page report.html (without it, an older one is removed).")
 @click.option("--latex-doc", is_flag=True, help="Also write report-doc.tex, one compilable document.")
-@click.option("--plots/--no-plots", default=True)
+@click.option("--plots/--no-plots", default=True, show_default=True, help="Draw the figures.")
 @_PNG_ONLY
+@click.option("--jobs", default="auto", show_default=True, callback=_report_jobs_option, metavar="N|auto",
+              help="Processes that draw the figures (auto: the usable cores); the files are the same "
+                   "with any number.")
 def report(directory: str, target: float | None, everything: bool, html: bool, latex_doc: bool,
-           plots: bool, png_only: bool) -> None:
+           plots: bool, png_only: bool, jobs: int) -> None:
     """Re-render every table and plot of a results directory (runs nothing).
 
     Exit status 3 when a file could not be written (one line), 70 for a bug in the report
@@ -443,12 +473,14 @@ def report(directory: str, target: float | None, everything: bool, html: bool, l
     """
     from ..report.build import write_report
 
+    _check_figure_options(plots, png_only)
     if not Path(directory).is_dir():
         raise ConfigError(f"results directory {directory!r} does not exist")
     with _writing("the report", directory):
         text = write_report(directory, target=target, html=html, plots=plots, latex_doc=latex_doc,
-                            run_ids="all" if everything else None, png_only=png_only)
+                            run_ids="all" if everything else None, png_only=png_only, jobs=jobs)
     click.echo(text)
+    click.echo(f"\nreport: {_report_file(Path(directory), html)}")
 
 
 @cli.command()

@@ -26,6 +26,7 @@ from ..analysis import biobj as an
 from ..analysis import core
 from ..data import biobj as mo
 from ..data.schema import json_safe, slug
+from .pages import remove_unasked_pages
 from .tables import Table
 
 __all__ = ["write_biobj_report", "indicator_tables", "ert_table", "fixed_budget_table",
@@ -222,7 +223,7 @@ def attainment_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]], 
                    ["reference front", "best attainment surface", "median attainment surface"],
                    loc="outside lower center", ncol=3, frameon=False, fontsize="small")
         fig.suptitle(f"Attainment surfaces of the final archives on {inst}")
-        return save(fig, out, "attainment", formats=formats)[0]
+        return save(fig, out, "attainment", formats=formats, remove_stale=True)[0]
 
 
 def _axis(ref: an.Reference, i: int) -> str:
@@ -260,7 +261,7 @@ def convergence_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]],
                      f"values <= {FLOOR:g} drawn at {FLOOR:g})", fontsize="small")
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
-        return save(fig, out, "convergence", formats=formats)[0]
+        return save(fig, out, "convergence", formats=formats, remove_stale=True)[0]
 
 
 def ecdf_figure(ecdf: Mapping[str, Any], out: Path, styles: Mapping[str, Mapping[str, Any]], what: str,
@@ -283,8 +284,9 @@ def ecdf_figure(ecdf: Mapping[str, Any], out: Path, styles: Mapping[str, Mapping
         ax.set_title(f"Runtime ECDF, {what}\nCOCO's bbob-biobj targets ΔHV ≤ 10^0 … 10^-5, 0, "
                      f"-10^-5 … -10^-4", fontsize="small")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
-        return save(fig, out, "biobj-ecdf", formats=formats)[0]
+        if ax.get_legend_handles_labels()[0]:  # no run with a trace: no curve, no legend (no warning)
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
+        return save(fig, out, "biobj-ecdf", formats=formats, remove_stale=True)[0]
 
 
 def design_figure(inst: str, F: np.ndarray, X: np.ndarray | None, ref: an.Reference,
@@ -318,7 +320,7 @@ def design_figure(inst: str, F: np.ndarray, X: np.ndarray | None, ref: an.Refere
             ax.set_title(f"coloured by {names[j]}", fontsize="small")
             ax.grid(True, alpha=0.3)
         fig.suptitle(f"The front in design terms on {inst}: non-dominated union of all final archives")
-        return save(fig, out, "front-designs", formats=formats)[0]
+        return save(fig, out, "front-designs", formats=formats, remove_stale=True)[0]
 
 
 def cd_figure(rk: Mapping[str, Any], out: Path, labels: Sequence[str],
@@ -326,7 +328,7 @@ def cd_figure(rk: Mapping[str, Any], out: Path, labels: Sequence[str],
     from .suiteplots import cd_diagram
 
     paths = cd_diagram(rk, out / "biobj-cd.png", title="final indicator difference", labels=labels,
-                       formats=formats)
+                       formats=formats, remove_stale=True)
     return paths[0] if paths else None
 
 
@@ -349,7 +351,7 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
     from ..data.manifest import style_slots
     from .plots import figure_formats, solver_styles
 
-    formats = figure_formats(png_only, vector=("pdf",))
+    formats = figure_formats(png_only, vector=MO_FORMATS[1:])
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -487,16 +489,12 @@ def write_biobj_report(out: str | Path, records: Sequence[Mapping[str, Any]], *,
 
         write_html(out / "report.html", sections=sections, details=details, manifest=manifest or {},
                    title=doc_title, subtitle=context, verdict=line, warnings=warnings)
-    else:
-        (out / "report.html").unlink(missing_ok=True)
     if latex_doc:
         from .latexdoc import write_document
 
         write_document(out / "report-doc.tex", doc_title, sections + details,
                        intro=" ".join([line, *warnings]))
-    else:
-        (out / "report-doc.tex").unlink(missing_ok=True)
-    return "\n".join([line, *warnings, "", *text]).rstrip()
+    return "\n".join([line, *warnings, "", *text, *remove_unasked_pages(out, html, latex_doc)]).rstrip()
 
 
 def _facts_here(problem: str, params: Mapping[str, Any]) -> dict[str, Any]:

@@ -23,6 +23,7 @@ from ..data.files import atomic_write
 from ..errors import ConfigError
 from ..plugin.registry import get_problem
 from .render import Renderer
+from .pages import remove_unasked_pages
 from .tables import Table
 
 __all__ = ["InstanceReport", "instance_reports", "summary_table", "runs_tables", "grid_tables",
@@ -644,7 +645,7 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
                 tmap = {rep.name: st["target"]} if np.isfinite(st["target"]) else None
                 images = _Figures([renderer.submit(fn, *a, **kw) for fn, a, kw in _plots.figure_calls(
                     rep.records, idir, target=st["target"] if tmap else None, styles=styles,
-                    fbest=rep.f_star, title=f"{rep.name}", formats=_plots.figure_formats(png_only))],
+                    fbest=rep.f_star, title=f"{rep.name}", formats=_plots.figure_formats(png_only), remove_stale=True)],
                     lambda im, rep=rep: _caption(im, rep.name) + _beaten_text(rep))
             head = rep.name if rep.name == rep.problem_name else f"{rep.name} ({rep.problem_name})"
             sections.append((head, [tables["summary"], images.part(0, 1), tables["statistics"],
@@ -718,15 +719,11 @@ def write_report(path: str | Path, target: float | None = None, html: bool = Fal
 
             write_html(out / "report.html", sections=sections, details=details, manifest=manifest,
                        title=title, subtitle=context, verdict=line, warnings=warnings)
-        else:
-            (out / "report.html").unlink(missing_ok=True)  # an older page would contradict these files
         if latex_doc:
             from .latexdoc import write_document
 
             write_document(out / "report-doc.tex", title, sections + details, intro=" ".join([line, *warnings]))
-        else:
-            (out / "report-doc.tex").unlink(missing_ok=True)
-        return "\n".join(text).rstrip()
+        return "\n".join([*text, *remove_unasked_pages(out, html, latex_doc)]).rstrip()
     except BaseException:
         if own:  # an interruption: the figures not started are cancelled
             renderer.close(cancel=True)
@@ -830,14 +827,15 @@ class _Figures:
     """Figures being drawn (``calls``: `Renderer.submit` results, each a list of paths): in a
     section, their ``(path, caption)`` items once `items` is asked for (`_expanded`)."""
 
-    def __init__(self, calls: Sequence[Any], caption: Any, png_only: bool = False) -> None:
-        self._calls, self._caption, self._png_only = list(calls), caption, png_only
+    def __init__(self, calls: Sequence[Any], caption: Any, pngs_of_each: bool = False) -> None:
+        # pngs_of_each: a call returns every format's path (the suite figures); show the PNG of each
+        self._calls, self._caption, self._pngs_of_each = list(calls), caption, pngs_of_each
         self._items: list[tuple[Path, str]] | None = None
 
     def items(self) -> list[tuple[Path, str]]:
         if self._items is None:
             paths = [p for c in self._calls for p in c.result()]
-            if self._png_only:
+            if self._pngs_of_each:
                 paths = [p for p in paths if str(p).endswith(".png")]
             self._items = [(p, self._caption(p)) for p in paths]
         return self._items
@@ -997,21 +995,22 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
         from .plots import figure_formats
 
         draw = (renderer or Renderer(1)).submit
-        kw = {"styles": styles, "formats": figure_formats(png_only, vector=suiteplots.SUITE_FORMATS[1:])}
+        kw = {"styles": styles, "formats": figure_formats(png_only, vector=suiteplots.SUITE_FORMATS[1:]),
+              "remove_stale": True}
         calls = [draw(suiteplots.runtime_ecdf_plot, ecdf, out / "ecdf", None, labels, **kw),
                  draw(suiteplots.data_profile_plot, prof, out / "data-profiles", None, labels, **kw)]
         if rank.get("mean_ranks") and len(rank["mean_ranks"]) >= 2:
             calls.append(draw(suiteplots.cd_diagram, rank, out / "cd-diagram", None, labels, **kw))
-        images.append(_Figures(calls, lambda p: _caption(p, "all instances") + f". {wnote}{bnote}", png_only=True))
+        images.append(_Figures(calls, lambda p: _caption(p, "all instances") + f". {wnote}{bnote}", pngs_of_each=True))
         if any(len({r["dimension"] for r in plot_rows if r["family"] == f}) > 1 for f in family_of.values()):
             view_images.append(_Figures(
                 [draw(suiteplots.scaling_plot, plot_rows, out / "scaling", labels, **kw)],
                 lambda p: "ERT / d against dimension d per family (COCO scaling graphs); x: target never reached"
-                + bnote, png_only=True))
+                + bnote, pngs_of_each=True))
         if len(by_group) > 1:
             view_images.append(_Figures(
                 [draw(suiteplots.ecdf_groups_plot, by_group, out / "ecdf-dimensions", labels, **kw)],
-                lambda p: f"Runtime ECDF per dimension group and over all. {wnote}{bnote}", png_only=True))
+                lambda p: f"Runtime ECDF per dimension group and over all. {wnote}{bnote}", pngs_of_each=True))
     summary = {"ecdf": {lab: {"auc": d["auc"], "instances": d["instances"]} for lab, d in ecdf["solvers"].items()},
                "ranking": {k: rank.get(k) for k in ("mean_ranks", "test", "pairs", "cd", "note", "dropped",
                                                      "weighting", "families", "blocks")},

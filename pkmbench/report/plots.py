@@ -346,6 +346,20 @@ def convergence_figure(records: Sequence[dict[str, Any]], *,
     ax_f.set_ylabel("best feasible f so far")
     ax_r.set_yscale("log")
     ax_r.set_ylim(bottom=floor)
+    # a group whose quartiles are never feasible (e.g. one of two runs never feasible) has all-NaN
+    # curves: matplotlib's fractional markevery fails on them while drawing, and so do the log
+    # axes when no group has data to scale on
+    for ax in (ax_f, ax_r):
+        for ln in ax.lines:
+            if not np.isfinite(np.asarray(ln.get_ydata(), dtype=float)).any():
+                ln.set_markevery(None)
+    if not any(np.isfinite(np.asarray(ln.get_ydata(), dtype=float)).any() for ln in ax_f.lines):
+        last = max((float(c[2][-1]) for c in curves), default=10.0)
+        for ax in (ax_f, ax_r):
+            ax.set_xlim(1, max(last, 10.0))
+            ax.text(0.5, 0.5, "no quartile feasible yet", transform=ax.transAxes, ha="center",
+                    va="center", fontsize="small")
+        ax_r.set_ylim(floor, 1.0)
     ax_r.set_ylabel("f - f* (f* per instance)")
     sup = _title(records, "Convergence", title, figure_size(width)[0])
     if sup:
@@ -360,7 +374,7 @@ def convergence_figure(records: Sequence[dict[str, Any]], *,
 def convergence(records: Sequence[dict[str, Any]], out: Path, *,
                 styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                 fbest: float | Mapping[str, float] | None = None, width: str = "page",
-                stem: str = "convergence", formats: Sequence[str] = FORMATS) -> list[Path]:
+                stem: str = "convergence", formats: Sequence[str] = FORMATS, remove_stale: bool = False) -> list[Path]:
     """Best-so-far feasible f against evaluations: median (line) and interquartile band per group.
 
     Left (top at column width): f itself. Right: f - f* on a log scale, where f* is the
@@ -392,7 +406,7 @@ def convergence(records: Sequence[dict[str, Any]], out: Path, *,
         The PNG file (the other formats are written beside it).
     """
     fig = convergence_figure(records, styles=styles, title=title, fbest=fbest, width=width)
-    return save(fig, out, stem, formats)
+    return save(fig, out, stem, formats, remove_stale)
 
 
 @_styled
@@ -432,7 +446,7 @@ def distribution_figure(records: Sequence[dict[str, Any]], *,
 def distribution(records: Sequence[dict[str, Any]], out: Path, *,
                  styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                  width: str | None = None, stem: str = "distribution",
-                 formats: Sequence[str] = FORMATS) -> list[Path]:
+                 formats: Sequence[str] = FORMATS, remove_stale: bool = False) -> list[Path]:
     """Final values per group: box plot (black median, quartile box, whiskers to 1.5 IQR) with
     every feasible run as a dot in the solver's colour and marker.
 
@@ -441,7 +455,7 @@ def distribution(records: Sequence[dict[str, Any]], out: Path, *,
     Returns ``[]`` when no run has a feasible final value.
     """
     fig = distribution_figure(records, styles=styles, title=title, width=width)
-    return [] if fig is None else save(fig, out, stem, formats)
+    return [] if fig is None else save(fig, out, stem, formats, remove_stale)
 
 
 @_styled
@@ -489,7 +503,7 @@ def fixed_target_figure(records: Sequence[dict[str, Any]], target: float | Mappi
 def fixed_target(records: Sequence[dict[str, Any]], out: Path, target: float | Mapping[str, float], *,
                  styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                  width: str = "column", stem: str = "fixed-target",
-                 formats: Sequence[str] = FORMATS) -> list[Path]:
+                 formats: Sequence[str] = FORMATS, remove_stale: bool = False) -> list[Path]:
     """Fraction of a group's runs that reached ``f <= target`` against evaluations.
 
     ``target`` is one value or a mapping from group label or instance (:func:`instance_of`)
@@ -497,7 +511,7 @@ def fixed_target(records: Sequence[dict[str, Any]], out: Path, target: float | M
     arguments as :func:`convergence`.
     """
     fig = fixed_target_figure(records, target, styles=styles, title=title, width=width)
-    return save(fig, out, stem, formats)
+    return save(fig, out, stem, formats, remove_stale)
 
 
 def figure_formats(png_only: bool = False, vector: Sequence[str] = ("pdf", "svg")) -> tuple[str, ...]:
@@ -507,15 +521,17 @@ def figure_formats(png_only: bool = False, vector: Sequence[str] = ("pdf", "svg"
     return ("png",) if png_only else ("png", *vector)
 
 
-def save(fig: Any, out: Path, stem: str, formats: Sequence[str] = FORMATS) -> list[Path]:
+def save(fig: Any, out: Path, stem: str, formats: Sequence[str] = FORMATS, remove_stale: bool = False) -> list[Path]:
     """Write ``fig`` as ``out/<stem>.<format>`` at its own size (no cropping) and close it.
 
-    Returns the first file (``png`` by default); the others are written beside it. A file of
-    that stem in another of `FORMATS` is removed (`remove_other_formats`).
+    Returns the first file (``png`` by default); the others are written beside it. With
+    ``remove_stale`` (as a report does), a file of that stem in another of `FORMATS` is removed
+    (`remove_other_formats`): it would show an older figure.
     """
     out = Path(out)
     paths = [out / f"{stem}.{ext}" for ext in formats]
-    remove_other_formats(out / stem, formats)
+    if remove_stale:
+        remove_other_formats(out / stem, formats)
     plt = load_pyplot()
     with _rc():
         for k, p in enumerate(paths):
@@ -550,7 +566,7 @@ def make_all(records: Sequence[dict[str, Any]], out: Path,
              target: float | Mapping[str, float] | None = None, *,
              styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
              fbest: float | Mapping[str, float] | None = None, prefix: str = "",
-             formats: Sequence[str] = FORMATS) -> list[Path]:
+             formats: Sequence[str] = FORMATS, remove_stale: bool = False) -> list[Path]:
     """Every plot that the records support, with one style per solver across all of them.
 
     Writes ``<prefix>convergence``, ``<prefix>distribution`` and (with a ``target``)
@@ -561,7 +577,7 @@ def make_all(records: Sequence[dict[str, Any]], out: Path,
     """
     paths: list[Path] = []
     for fn, args, kwargs in figure_calls(records, out, target, styles=styles, title=title, fbest=fbest,
-                                         prefix=prefix, formats=formats):
+                                         prefix=prefix, formats=formats, remove_stale=remove_stale):
         paths += fn(*args, **kwargs)
     return paths
 
@@ -570,14 +586,14 @@ def figure_calls(records: Sequence[dict[str, Any]], out: Path,
                  target: float | Mapping[str, float] | None = None, *,
                  styles: Mapping[str, Mapping[str, Any]] | None = None, title: str | None = None,
                  fbest: float | Mapping[str, float] | None = None, prefix: str = "",
-                 formats: Sequence[str] = FORMATS
+                 formats: Sequence[str] = FORMATS, remove_stale: bool = False
                  ) -> list[tuple[Callable[..., list[Path]], tuple[Any, ...], dict[str, Any]]]:
     """The calls :func:`make_all` makes, as ``(function, args, kwargs)`` in its order: each
     draws and saves one figure independently of the others (a report draws them on several
     cores, `pkmbench.report.render`); the concatenation of their results is `make_all`'s."""
     if styles is None:
         styles = solver_styles([g["label"] for g in stats.group_records(records)])
-    kw: dict[str, Any] = {"styles": styles, "title": title, "formats": formats}
+    kw: dict[str, Any] = {"styles": styles, "title": title, "formats": formats, "remove_stale": remove_stale}
     calls: list[tuple[Callable[..., list[Path]], tuple[Any, ...], dict[str, Any]]] = [
         (convergence, (records, out), {"fbest": fbest, "stem": f"{prefix}convergence", **kw}),
         (distribution, (records, out), {"stem": f"{prefix}distribution", **kw})]

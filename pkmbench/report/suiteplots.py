@@ -52,10 +52,11 @@ def _size(width: str = "column", aspect: float = 0.75) -> tuple[float, float]:
     return figure_size(width, aspect)
 
 
-def _save(fig: Any, path: Path, formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
+def _save(fig: Any, path: Path, formats: Sequence[str] = SUITE_FORMATS, remove_stale: bool = False) -> list[Path]:
     path = Path(path).with_suffix("")
     path.parent.mkdir(parents=True, exist_ok=True)
-    remove_other_formats(path, formats)
+    if remove_stale:  # a report's: an older file of another format would show an older figure
+        remove_other_formats(path, formats)
     out = []
     for ext in formats:
         p = path.with_suffix(f".{ext}")
@@ -82,7 +83,7 @@ def _marks(x: np.ndarray) -> list[int]:
 def runtime_ecdf_plot(ecdf: Mapping[str, Any], path: Path, title: str | None = None,
                       labels: Sequence[str] | None = None,
                       styles: Mapping[str, Mapping[str, Any]] | None = None,
-                      formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
+                      formats: Sequence[str] = SUITE_FORMATS, remove_stale: bool = False) -> list[Path]:
     """Runtime ECDF (from :func:`pkmbench.analysis.runtime_ecdf`): one line per solver.
 
     x: evaluations on a log axis; y: fraction of (instance, target, run) triples hit.
@@ -116,13 +117,13 @@ def runtime_ecdf_plot(ecdf: Mapping[str, Any], path: Path, title: str | None = N
                     transform=ax.transAxes, va="top", ha="left", fontsize="small")
         ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
-        return _save(fig, path, formats)
+        return _save(fig, path, formats, remove_stale)
 
 
 def data_profile_plot(profiles: Mapping[str, Any], path: Path, title: str | None = None,
                       labels: Sequence[str] | None = None,
                       styles: Mapping[str, Mapping[str, Any]] | None = None,
-                      formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
+                      formats: Sequence[str] = SUITE_FORMATS, remove_stale: bool = False) -> list[Path]:
     """Data profiles (from :func:`pkmbench.analysis.data_profiles`): one panel per tolerance tau.
 
     x: budget in simplex gradients, evaluations / (d + 1), log axis; y: fraction of
@@ -154,13 +155,13 @@ def data_profile_plot(profiles: Mapping[str, Any], path: Path, title: str | None
         axes[0][0].set_ylabel("fraction of (instance, run) solved")
         axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
         fig.suptitle(f"Data profiles (Moré and Wild 2009), {_what(title, list(profiles['f0']))}", y=1.06)
-        return _save(fig, path, formats)
+        return _save(fig, path, formats, remove_stale)
 
 
 def cd_diagram(ranking: Mapping[str, Any], path: Path, title: str | None = None,
                labels: Sequence[str] | None = None,
                styles: Mapping[str, Mapping[str, Any]] | None = None,
-               formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
+               formats: Sequence[str] = SUITE_FORMATS, remove_stale: bool = False) -> list[Path]:
     """Critical-difference diagram (Demšar 2006) of :func:`pkmbench.analysis.rank_solvers`.
 
     Drawn by ``scikit_posthocs.critical_difference_diagram`` from the mean ranks and the
@@ -193,7 +194,7 @@ def cd_diagram(ranking: Mapping[str, Any], path: Path, title: str | None = None,
                                        alpha=ranking["alpha"],
                                        color_palette={n: styles[n]["color"] for n in names})
         ax.set_title(cd_title(ranking, title), fontsize="small")
-        return _save(fig, path, formats)
+        return _save(fig, path, formats, remove_stale)
 
 
 def cd_title(ranking: Mapping[str, Any], title: str | None = None) -> str:
@@ -216,7 +217,7 @@ def cd_title(ranking: Mapping[str, Any], title: str | None = None) -> str:
 def scaling_plot(rows: Sequence[Mapping[str, Any]], path: Path, labels: Sequence[str] | None = None,
                  note: str = "",
                  styles: Mapping[str, Mapping[str, Any]] | None = None,
-                 formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
+                 formats: Sequence[str] = SUITE_FORMATS, remove_stale: bool = False) -> list[Path]:
     """COCO's scaling graphs: per family one panel, ERT / d (log) against the dimension d, a line
     per solver; a dimension where a solver never reached the target is a cross at the top.
 
@@ -255,13 +256,13 @@ def scaling_plot(rows: Sequence[Mapping[str, Any]], path: Path, labels: Sequence
         axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
         fig.suptitle("ERT to the target against dimension, per family" + (f" ({note})" if note else ""),
                      y=1.08, fontsize="small")
-        return _save(fig, path, formats)
+        return _save(fig, path, formats, remove_stale)
 
 
 def ecdf_groups_plot(ecdfs: Mapping[str, Mapping[str, Any]], path: Path,
                      labels: Sequence[str] | None = None,
                      styles: Mapping[str, Mapping[str, Any]] | None = None,
-                     formats: Sequence[str] = SUITE_FORMATS) -> list[Path]:
+                     formats: Sequence[str] = SUITE_FORMATS, remove_stale: bool = False) -> list[Path]:
     """Runtime ECDFs side by side, one panel per group of instances (``ecdfs``: group name ->
     :func:`pkmbench.analysis.runtime_ecdf` result), e.g. per dimension group and over all."""
     import matplotlib
@@ -291,7 +292,7 @@ def ecdf_groups_plot(ecdfs: Mapping[str, Mapping[str, Any]], path: Path,
             ax.grid(True, which="major", alpha=0.3)
         axes[0][0].set_ylabel("fraction of (instance, target, run) hit")
         axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
-        return _save(fig, path, formats)
+        return _save(fig, path, formats, remove_stale)
 
 
 def make_suite_plots(records: Any, out: Path, title: str | None = None,

@@ -20,7 +20,7 @@ from ..plugin.suite import Instance
 
 __all__ = ["MAX_BUDGET", "RunSpec", "BenchmarkConfig", "SolverVariant", "Plan", "plan", "specs_for",
            "ProblemFacts", "ResolvedInstance", "resolve_instance", "problem_instances", "plan_description",
-           "builtin", "plugin_call"]
+           "builtin", "plugin_call", "install_hint"]
 
 #: the top-level modules whose plugins ship with pkmbench and run in the parent process
 
@@ -173,13 +173,53 @@ class Plan:
                                   k, self.config.master_seed, budget, inst.f_best, inst.problem.n_obj)
 
 
+def _missing_modules(modules: Sequence[str]) -> list[str]:
+    """The names of ``modules`` that cannot be imported here (a dotted name whose parent is missing too)."""
+    import importlib.util
+
+    def found(mod: str) -> bool:
+        try:
+            return importlib.util.find_spec(mod) is not None
+        except (ImportError, ValueError):
+            return False
+
+    return [m for m in modules if not found(m)]
+
+
+def install_hint(cls: type, missing: Sequence[str] | None = None) -> str:
+    """How to install ``missing`` (default: the solver's ``requires`` that are missing): the extra of the solver's own distribution that requires them
+    (``pip install "pkmbench[nlopt]"``), read from its installed metadata; else the plain names."""
+    import re
+    from importlib.metadata import PackageNotFoundError, distribution, packages_distributions
+
+    def norm(s: str) -> str:
+        return re.sub(r"[-_.]+", "-", s).lower()
+
+    if missing is None:
+        missing = _missing_modules(getattr(cls, "requires", ()))
+    top = cls.__module__.split(".")[0]
+    for dist_name in dict.fromkeys(packages_distributions().get(top, [])):
+        try:
+            requires = distribution(dist_name).requires or []
+        except PackageNotFoundError:
+            continue
+        extras = []
+        for req in requires:
+            m = re.match(r"\s*([A-Za-z0-9][A-Za-z0-9._-]*)[^;]*;.*\bextra\s*==\s*[\"']([^\"']+)[\"']", req)
+            if m and norm(m.group(1)) in {norm(x.split(".")[0]) for x in missing} and m.group(2) not in extras:
+                extras.append(m.group(2))
+        if extras:
+            return f'pip install "{dist_name}[{",".join(extras)}]"'
+    return "install " + " and ".join(repr(m.split(".")[0]) for m in missing)
+
+
 def _variants(name: str, given: Mapping[str, Any]) -> list[SolverVariant]:
     cls = _solvers.get(name)
     if not cls.available():
-        need = ", ".join(repr(m) for m in cls.requires)
-        raise ConfigError(f"solver {name!r} needs {need}, which is not installed here; install its "
-                          "backend (pkmbench's extras are listed in README.md) or choose another "
-                          "(pkmbench list solvers marks the available ones)")
+        missing = _missing_modules(cls.requires)
+        need = ", ".join(repr(m) for m in missing)
+        raise ConfigError(f"solver {name!r} needs {need}, not installed here: {install_hint(cls, missing)}, "
+                          "or choose another solver (pkmbench list solvers marks the available ones)")
     grid = {k: (list(v) if isinstance(v, (list, tuple)) else [v]) for k, v in given.items()}
     keys = list(grid)
     out, seen = [], set()
