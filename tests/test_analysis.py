@@ -564,3 +564,8 @@ def test_the_weighting_note_counts_each_familys_instances():
                                              "share its weight evenly.")
     assert weighting_note("instance", fam) == ("Weighting: each of the 4 instances weighs the same "
                                                "(2 families; per-instance weighting).")
+    # one instance of one family (the new user's MO run: "each of the 1 families")
+    assert weighting_note("family", {"x": "X"}) == ("Weighting: the one family weighs the same (X: 1 instance); "
+                                                    "a family's instances share its weight evenly.")
+    assert weighting_note("instance", {"x": "X"}) == ("Weighting: the one instance weighs the same "
+                                                      "(1 family; per-instance weighting).")

@@ -184,7 +184,9 @@ def test_readme_lists_every_command_and_says_what_ci_installs():
     block = readme.split("## What it does", 1)[1].split("```text", 1)[1].split("```", 1)[0]
     listed = {m.group(1) for m in re.finditer(r"^pkmbench ([a-z-]+)", block, re.M)}
     assert listed == set(cli.commands), sorted(set(cli.commands) ^ listed)
-    test_par = readme.split("Install and run the tests", 1)[1].split("```", 1)[0]
+    setup = readme.split("## Set up", 1)[1].split("\n## ", 1)[0]
+    assert setup.count("```bash") == 2  # the two set-up commands, and only those
+    test_par = setup.split("Install and run the tests", 1)[1]
     assert ".ci/run" in test_par and "pdflatex" in test_par and "Chromium" in test_par
     ci = (ROOT / ".ci" / "run").read_text()
     assert "texlive-latex-base" in ci and "chromium" in ci  # what the README says is what it does

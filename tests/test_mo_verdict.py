@@ -69,3 +69,23 @@ def test_the_rule_is_the_single_objective_function_itself(monkeypatch):
                         f"Verdict: shared rule on {[r.name for r in reps]}, best {stats['i0']['best']}.")
     line = rb._verdict(an.rank(table, {"i0": "i0"}), NO_ECDF, table)
     assert line == "Verdict (multi-objective, final indicator difference ΔHV): shared rule on ['i0'], best A."
+
+
+def test_too_few_runs_and_equal_ecdf_areas_are_said_as_they_are():
+    """Two runs each (the new user's crc-eai-biobj run): the smallest two-sided Mann-Whitney p for 2
+    against 2 is 2 / C(4, 2) = 0.333, so no test can reach 0.05 and the verdict says more runs are
+    needed; two solvers with the same ECDF area (0.000: no target reached) are not a "largest".
+    catches: the verdict naming the alphabetically last of equal areas ("largest runtime-ECDF area:
+    weighted-sum (0.000)" beside nsga2's 0.000), and "not significantly different" said as if a test
+    could have told."""
+    table = {"only": {"A": _entry([0.010, 0.011]), "B": _entry([0.2, 0.21])}}
+    rk = an.rank(table, {"only": "only"})
+    zero = {"solvers": {"A": {"auc": 0.0}, "B": {"auc": 0.0}}}
+    line = rb._verdict(rk, zero, table)
+    assert 2 / 6 > 0.05
+    assert "not significantly different (Holm p >= 0.05): B (with these run counts no test can reach" in line
+    assert line.endswith("; no solver reached a runtime-ECDF target (every area 0.000).")
+    shared = {"solvers": {"A": {"auc": 0.41234}, "B": {"auc": 0.41199}, "C": {"auc": 0.2}}}
+    assert rb._verdict(rk, shared, table).endswith("; largest runtime-ECDF area 0.412, shared by A, B.")
+    one = {"solvers": {"A": {"auc": 0.2}, "B": {"auc": 0.5}}}
+    assert rb._verdict(rk, one, table).endswith("; largest runtime-ECDF area: B (0.500).")

@@ -411,7 +411,8 @@ def compare_per_instance(table: Mapping[str, Mapping[str, Any]], alpha: float = 
     (``table`` of :func:`indicator_table`; f* = 0, the reference set, so values closer than
     :data:`TIE_PRECISION` tie, as in :func:`rank`), in the form the report's verdict reads
     (`pkmbench.report.build.verdict`): ``best`` (None unless it has 2 runs and a finite value, as
-    for one objective), ``solvers``: label -> ``mean_rank``, ``p_holm``, ``a12``, ``verdict``."""
+    for one objective), ``can_reject`` (whether these run counts allow a p below ``alpha``),
+    ``solvers``: label -> ``mean_rank``, ``p_holm``, ``a12``, ``verdict``."""
     out: dict[str, dict[str, Any]] = {}
     for inst, by in table.items():
         samples = {lab: e["hv_diff"] for lab, e in by.items()}
@@ -420,7 +421,7 @@ def compare_per_instance(table: Mapping[str, Mapping[str, Any]], alpha: float = 
         if best is not None and not (len(samples[best]) >= 2 and np.isfinite(samples[best]).any()):
             best = None
         rows = {r["solver"]: r for r in comp["rows"]}
-        out[inst] = {"best": best, "alpha": alpha, "note": comp["note"], "solvers": {
+        out[inst] = {"best": best, "alpha": alpha, "note": comp["note"], "can_reject": comp["can_reject"], "solvers": {
             lab: {"mean_rank": rows.get(lab, {}).get("mean_rank"), "p_holm": rows.get(lab, {}).get("p_holm"),
                   "a12": rows.get(lab, {}).get("a12"),
                   "verdict": ("no test" if rows.get(lab, {}).get("verdict") == "best" and best is None

@@ -150,11 +150,13 @@ def weighting_note(weighting: str, family_of: Mapping[str, str], instances: Sequ
     fams = sorted({family_of.get(i, i) for i in insts})
     if check_weighting(weighting) == "family":
         count = {f: sum(family_of.get(i, i) == f for i in insts) for f in fams}
-        return (f"Weighting: each of the {len(fams)} families weighs the same ("
+        who = "the one family" if len(fams) == 1 else f"each of the {len(fams)} families"
+        return (f"Weighting: {who} weighs the same ("
                 + ", ".join(f"{f}: {count[f]} instance{'' if count[f] == 1 else 's'}" for f in fams)
                 + "); a family's instances share its weight evenly.")
-    return (f"Weighting: each of the {len(insts)} instances weighs the same "
-            f"({len(fams)} families; per-instance weighting).")
+    who = "the one instance" if len(insts) == 1 else f"each of the {len(insts)} instances"
+    return (f"Weighting: {who} weighs the same "
+            f"({len(fams)} famil{'y' if len(fams) == 1 else 'ies'}; per-instance weighting).")
 
 
 def family_warning(family_of: Mapping[str, str]) -> str | None:

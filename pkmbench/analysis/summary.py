@@ -68,7 +68,7 @@ def summarize(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
     ``best``/``worst``/``mean``/``median``/``std`` are over the final values of the
     runs that finished (status ok) with a feasible design; ``std`` is the sample
-    standard deviation (ddof = 1, as MATLAB's ``std``). ``total_time_s`` is the sum
+    standard deviation (ddof = 1, as MATLAB's ``std``; None for a single run). ``total_time_s`` is the sum
     of the runs' wall times; ``nfev`` the mean evaluations per run.
     """
     rows = []
@@ -85,7 +85,7 @@ def summarize(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "feasible_runs": len(vals),
             "best": stat(np.min), "worst": stat(np.max), "mean": stat(np.mean),
             "median": stat(np.median),
-            "std": float(np.std(vals, ddof=1)) if len(vals) > 1 else (0.0 if len(vals) else None),
+            "std": float(np.std(vals, ddof=1)) if len(vals) > 1 else None,  # ddof = 1: none for one run
             "total_time_s": float(sum(r["wall_s"] for r in runs)),
             "objective_s": float(sum(r["objective_s"] for r in runs)),
             "nfev": float(np.mean([r["nfev"] for r in runs])) if runs else 0.0,

@@ -568,6 +568,15 @@ def _verdict(rk: Mapping[str, Any], ecdf: Mapping[str, Any], table: Mapping[str,
                    rk if len(reps) > 1 and rk.get("mean_ranks") else None, alpha)
     if line.startswith("Verdict"):
         line = "Verdict (multi-objective, final indicator difference ΔHV)" + line[len("Verdict"):]
-    auc = ecdf["solvers"]
-    top = max(auc, key=lambda s: (auc[s]["auc"], s)) if auc else None
-    return line.rstrip(".") + (f"; largest runtime-ECDF area: {top} ({auc[top]['auc']:.3f})." if top else ".")
+    auc = {s: round(float(d["auc"]), 3) for s, d in ecdf["solvers"].items()}
+    if not auc:
+        return line.rstrip(".") + "."
+    top = max(auc.values())
+    tops = sorted(s for s, v in auc.items() if v == top)
+    if top == 0:
+        tail = "; no solver reached a runtime-ECDF target (every area 0.000)"
+    elif len(tops) > 1:
+        tail = f"; largest runtime-ECDF area {top:.3f}, shared by {', '.join(tops)}"
+    else:
+        tail = f"; largest runtime-ECDF area: {tops[0]} ({top:.3f})"
+    return line.rstrip(".") + tail + "."

@@ -221,10 +221,10 @@ def summary_table(rep: InstanceReport, rows: Sequence[dict[str, Any]], context: 
         caption=(f"Best feasible f per run (minimized), statistics over the runs with a feasible "
                  f"design.{warn}"),
         note=("budget: evaluations allowed per run (own: the solver's own termination); nfev/run: "
-              "mean evaluations used; time: sum of the runs' wall times; std with ddof = 1; best "
-              "values in bold. " + context),
+              "mean evaluations used; time: sum of the runs' wall times; std with ddof = 1 (none for "
+              "one run); the lowest best, worst, mean and median in bold. " + context),
     )
-    return t.bold_min([7, 8, 9, 10, 11])
+    return t.bold_min([7, 8, 9, 10])
 
 
 def _fmt_med(med: float | None, q1: float | None, q3: float | None) -> str:
@@ -770,6 +770,8 @@ def verdict(reps: Sequence[InstanceReport], inst_stats: Mapping[str, Mapping[str
             out += f"; significantly worse (Holm p < {alpha:g}): {', '.join(worse)}"
         if same:
             out += f"; not significantly different (Holm p >= {alpha:g}): {', '.join(same)}"
+            if st.get("can_reject") is False:
+                out += " (with these run counts no test can reach that p: more runs are needed)"
         if not worse and not same:
             out += "; no other solver was tested"
         return out + "."
@@ -909,8 +911,9 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
             row.append(None if curve is None else float(np.asarray(curve)[-1]))
         rows.append(row)
     test = rank.get("test") or {}
-    note = (f"Mean rank of the median final value per instance over {len(rank.get('instances', []))} "
-            f"instances (1 = best). {wnote} ")
+    n_inst = len(rank.get("instances", []))
+    note = (f"Mean rank of the median final value per instance over {n_inst} "
+            f"instance{'' if n_inst == 1 else 's'} (1 = best). {wnote} ")
     if test and test.get("statistic") is not None and test.get("p") is not None:
         note += f"{test.get('name', 'test')}: statistic {test['statistic']:.3g}, p = {test['p']:.3g}. "
     note += (f"ECDF area: runtime ECDF over (instance, target) pairs, targets f* + delta |f*| for "
@@ -921,8 +924,8 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
         title="Ranking across instances",
         columns=["solver", "mean rank", "ECDF area", *[f"solved tau={t:g}" for t in prof["taus"]]],
         rows=rows, digits=[0, 2, 3] + [2] * len(prof["taus"]),
-        caption=f"Solvers ranked over the instances; ECDF area and data profiles from the traces. {wnote}{bnote}",
-        note=note).bold_min([1])
+        caption=f"Solvers ranked over the instances; ECDF area and data profiles from the traces.{bnote}",
+        note=note).bold_min([1])  # the weighting sentence is in the note (once)
     ert_rows = []
     tg = ecdf["targets"]
     for rep in reps:
