@@ -549,6 +549,7 @@ def test_a_backend_that_writes_into_the_working_directory_on_import_leaves_it_al
         " 'filename': 'noisy.log'}}, 'root': {'handlers': ['f'], 'level': 'INFO'}})\n")
     monkeypatch.chdir(here)
     monkeypatch.setattr(sys, "path", ["", *sys.path])
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)  # the import's own __pycache__ (CI writes bytecode)
     mine, lib_logger = logging.NullHandler(), logging.getLogger("pkmb.some.library")
     root = logging.getLogger()
     root.addHandler(mine)
