@@ -103,26 +103,23 @@ def _port_taken(port):
 @pytest.mark.dask
 def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, capfd):
     """Every built-in solver's record is the same in-process, isolated (one and two jobs) and on the
-    cluster pkmbench starts (each run forked from a freshly started launcher on a worker process);
-    on a user's cluster with one two-thread worker (two launchers in one worker, two runs at once)
-    a sample of the same runs matches too, and pkmbench leaves that cluster running.
+    cluster pkmbench starts (each run forked from a freshly started launcher on a worker process).
+    A user's cluster with one two-thread worker (two launchers in one worker, two runs at once, the
+    cluster left running) is tests/test_faults.py's module cluster, where runs of a solver that keeps
+    its state in a module global match the serial ones (what a threaded worker adds is the same code
+    whatever the solver).
 
     Each solver's own Dask path (warmed in a fresh launcher, forked, its record shipped back) is
     the same on every cluster and is covered in full on pkmbench's cluster (one worker: a second
     worker process adds two more start-ups and full warm-ups of every solver backend, and nothing a
-    solver could depend on: its run is a forked child either way). What the threaded user's cluster
-    adds (a launcher per worker thread, concurrent tasks, the external-scheduler path) is the same
-    code whatever the solver: it gets a sample (toy-random's three runs and two crc-eai solvers).
+    solver could depend on: its run is a forked child either way).
 
     The cluster pkmbench starts prints nothing, from start to shutdown, even while port 8787 (Dask's
     default dashboard port) is taken: no "Port 8787 is already in use" warning, no worker logs or
     heartbeat tracebacks on stderr.
 
     catches: a record that depends on the executor (a solver drawing on state of the process it is
-    forked from, a record altered in transit), a threaded worker whose runs share a launcher, an
-    external cluster closed by pkmbench, 0.2's port warning (its scheduler's HTTP server on 8787)."""
-    from distributed import LocalCluster
-
+    forked from, a record altered in transit), 0.2's port warning (its scheduler's HTTP server on 8787)."""
     builtins = _builtin_solvers()
     assert len(builtins) >= 21
     # NGOpt at half the budget (its metamodel makes it 2 s at 240 evaluations, the others 0.02 to 0.3 s)
@@ -148,19 +145,12 @@ def test_in_process_isolated_dask_and_threaded_dask_give_identical_records(toy, 
     # quiet from start to shutdown, also with Dask's default dashboard port taken (issue 20)
     assert [str(w.message) for w in warned if issubclass(w.category, UserWarning)] == []
     assert capfd.readouterr().err == ""
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0",
-                      silence_logs=logging.CRITICAL) as cluster:
-        results["dask, one 2-thread worker"] = _collect(DaskExecutor(1, scheduler=cluster.scheduler_address),
-                                                        sample)
-        assert len(cluster.scheduler.workers) == 1  # pkmbench left the user's cluster running
     assert _failures(serial) == [] and len(serial) == len(specs)
     by_id = {r["run_id"]: r for r in serial}
     for name, recs in results.items():
         assert _failures(recs) == [], name
         assert _strip(recs) == _strip([by_id[r["run_id"]] for r in recs]), name
-        assert len(recs) == (len(sample) if name in ("dask, one 2-thread worker", "isolated, 1 job")
-                             else len(specs)), name
-    assert len({r["run_id"] for r in results["dask, one 2-thread worker"]}) == len(sample)
+        assert len(recs) == (len(sample) if name == "isolated, 1 job" else len(specs)), name
 
 
 @pytest.mark.slow

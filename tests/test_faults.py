@@ -187,6 +187,7 @@ def test_a_thread_unsafe_solver_on_a_two_thread_worker_matches_serial(faulty, cl
     assert all(r["message"] == "done" for r in serial.values())
     for rid, rec in dask.items():
         assert rec["message"] == "done" and rec["x"] == serial[rid]["x"] and rec["fun"] == serial[rid]["fun"]
+    assert len(dask) == 4 and len(cluster.scheduler.workers) == 1  # pkmbench left the user's cluster running
 
 
 def test_a_run_on_a_dask_worker_leaves_no_process_behind(faulty, cluster):

@@ -45,7 +45,7 @@ def test_summary_statistics_from_records_by_hand(results, capsys):
     """catches: std with ddof = 0 (1.0801 instead of 1.3229), a failed run left out of the ERT
     denominator, A12 reversed, the fixed-budget medians at the wrong evaluations, an HTML report
     that loads its images from the net."""
-    code, text, err = invoke(capsys, "report", str(results), "--target", "2.0", "--html")
+    code, text, err = invoke(capsys, "report", str(results), "--target", "2.0", "--html", "--png-only")
     assert code == 0, err
     summary = json.loads((results / "summary.json").read_text())
     [inst] = summary["instances"].values()
