@@ -22,10 +22,10 @@ def mo_results(tmp_path_factory):
                        out=out, seeds=2, budget=300, report=False)
     from pkmbench.report import write_report
 
-    # PNG only: the page and the document show the PNGs (a document including PDF figures is
-    # compiled in tests/test_latex.py; the MO report's PDFs are checked in tests/test_mo_report.py)
-    write_report(out, html=True, latex_doc=True, png_only=True)
-    assert list(out.rglob("*.pdf")) == [] and len(list(out.rglob("*.png"))) >= 4
+    write_report(out, html=True, latex_doc=True)
+    # the MO figures' default formats, PNG and PDF (catches the reviewer's mutant M13: forced to PNG)
+    pngs, pdfs = ({f.stem for f in out.rglob(f"*.{e}")} for e in ("png", "pdf"))
+    assert len(pngs) >= 4 and pdfs == pngs
     return out
 
 

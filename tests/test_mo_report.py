@@ -274,14 +274,16 @@ def test_a_mixed_directory_gets_both_reports(tmp_path):
     assert "Multi-objective runs (biobj/report.md)" in text
 
 
-def test_each_kind_of_figure_gets_its_formats_and_png_only_reaches_every_one(tmp_path):
-    """Two single-objective instances and one MO run in one directory, reported by default and then
-    with ``png_only``: the per-instance figures PNG, PDF and SVG; the cross-instance ones (top) and
-    the MO ones (biobj/) PNG and PDF; then PNG alone everywhere, the older vector files gone, the
-    HTML page and the LaTeX documents showing the PNGs.
+def test_png_only_reaches_every_kind_of_figure_and_removes_their_older_vector_files(tmp_path):
+    """Two single-objective instances and one MO run in one directory, with an older report's vector
+    files of each kind of figure planted (per instance, across instances at the top, MO in biobj/)
+    and a user's own file beside them, reported with ``png_only``: PNG alone everywhere, the planted
+    vector files of those figures gone, the user's file kept, the HTML pages and LaTeX documents
+    showing the PNGs. (The default formats: the suite figures in tests/test_report.py's two-toy
+    test, the MO ones in tests/test_mo_pages.py.)
     catches (the reviewer's mutants that passed every other test): png_only dropped from the mixed
-    directory's second call, the suite or MO figures forced to PNG by default, the stale-file
-    removal missing for the suite figures; a page or document pointing at a file that is gone."""
+    directory's second call, the stale-file removal missing for the suite or MO figures; a page or
+    document pointing at a file that is gone."""
     import re
 
     from test_plots import three_solvers
@@ -292,28 +294,26 @@ def test_each_kind_of_figure_gets_its_formats_and_png_only_reaches_every_one(tmp
     with open(tmp_path / "runs.jsonl", "w") as fh:
         for r in three_solvers(1.0, solvers=("alpha", "beta")) + three_solvers(5.0, solvers=("alpha", "beta")) + [mo_run]:
             fh.write(json.dumps(r) + "\n")
+    from pkmbench.data.schema import slug
+
+    inst = [tmp_path / slug("toy-sphere[scale=1]"), tmp_path / slug("toy-sphere[scale=5]")]
+    planted = [tmp_path / "ecdf.pdf", tmp_path / "data-profiles.pdf", tmp_path / "biobj" / "attainment.pdf",
+               tmp_path / "biobj" / "biobj-ecdf.pdf", *[d / f"convergence.{e}" for d in inst for e in ("pdf", "svg")]]
+    own = tmp_path / "biobj" / "my-notes.pdf"
+    for f in [*planted, own]:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text("older")
 
     def suffixes(d):
-        out = {}
-        for f in d.glob("*"):
-            if f.suffix in (".png", ".pdf", ".svg"):
-                out.setdefault(f.stem, set()).add(f.suffix)
-        return out
+        return {f.suffix for f in d.glob("*") if f.suffix in (".png", ".pdf", ".svg")}
 
-    write_report(tmp_path, run_ids="all")
-    inst = sorted(d for d in tmp_path.iterdir() if d.is_dir() and d.name.startswith("toy-sphere"))
-    assert len(inst) == 2
-    for d in inst:
-        assert suffixes(d) == {s: {".png", ".pdf", ".svg"} for s in ("convergence", "distribution", "fixed-target")}
-    top = suffixes(tmp_path)
-    assert {"ecdf", "data-profiles"} <= set(top) and set(map(frozenset, top.values())) == {
-        frozenset({".png", ".pdf"})}
-    mo = suffixes(tmp_path / "biobj")
-    assert {"attainment", "biobj-ecdf"} <= set(mo) and set(map(frozenset, mo.values())) == {frozenset({".png", ".pdf"})}
     write_report(tmp_path, run_ids="all", png_only=True, html=True, latex_doc=True)
-    for d in [*inst, tmp_path, tmp_path / "biobj"]:
-        assert set(map(frozenset, suffixes(d).values())) == {frozenset({".png"})}, d
-    assert set(suffixes(tmp_path)) == set(top) and set(suffixes(tmp_path / "biobj")) == set(mo)
+    assert sorted(d for d in tmp_path.iterdir() if d.is_dir() and d.name.startswith("toy-sphere")) == inst
+    assert [f for f in planted if f.exists()] == [] and own.exists()
+    for d in [*inst, tmp_path]:
+        assert suffixes(d) == {".png"}, d
+    assert {f.name for f in (tmp_path / "biobj").glob("*.p*")} >= {"attainment.png", "biobj-ecdf.png", "my-notes.pdf"}
+    assert {f.name for f in tmp_path.glob("*.png")} >= {"ecdf.png", "data-profiles.png"}
     for page in (tmp_path / "report.html", tmp_path / "biobj" / "report.html"):
         assert "data:image/svg" not in page.read_text() and "data:image/png;base64," in page.read_text()
     for doc in (tmp_path / "report-doc.tex", tmp_path / "biobj" / "report-doc.tex"):

@@ -99,14 +99,20 @@ def test_a_page_not_asked_for_again_is_removed_and_the_terminal_says_so(results,
 @pytest.mark.slow
 def test_two_toy_problems_each_get_their_own_names_and_no_paper_words(toy, tmp_path, capsys):
     """catches: one problem's column names or paper words in another's files, the wrong f* source,
-    (check_suite_tables, check_png) the suite tables' numbers and the suite figures, and a PDF or
-    SVG written despite --png-only (per instance or across them)."""
+    (check_suite_tables, check_png) the suite tables' numbers and the suite figures, and a kind of
+    figure missing its default formats (the suite figures forced to PNG: the reviewer's mutant M12)."""
     out = tmp_path / "two"
     code, text, err = invoke(capsys, "run", "--problem", "toy-sphere,toy-constrained", "--solvers",
-                             "toy-random", "--seeds", "3", "--budget", "60", "--out", str(out), "--png-only")
+                             "toy-random", "--seeds", "3", "--budget", "60", "--out", str(out))
     assert code == 0, err
-    # --png-only: the per-instance and the cross-instance figures as PNG alone
-    assert {p.suffix for p in out.rglob("*") if p.suffix in (".png", ".pdf", ".svg")} == {".png"}
+    # the default formats: per instance PNG, PDF and SVG; across instances PNG and PDF
+    for d, kinds in [(out / "toy-sphere", {".png", ".pdf", ".svg"}), (out / "toy-constrained", {".png", ".pdf", ".svg"}),
+                     (out, {".png", ".pdf"})]:
+        figures = {}
+        for f in d.glob("*"):
+            if f.suffix in (".png", ".pdf", ".svg"):
+                figures.setdefault(f.stem, set()).add(f.suffix)
+        assert figures and all(v == kinds for v in figures.values()), (d, figures)
     sphere = (out / "toy-sphere" / "runs-toy-random.csv").read_text().splitlines()[0]
     disc = (out / "toy-constrained" / "runs-toy-random.csv").read_text().splitlines()[0]
     assert sphere == "run,x0,x1,x2,x3,f,nfev,stop,status"
