@@ -203,6 +203,8 @@ BAD = [
     # catches: pkmbench report --jobs passed to int() unchecked (a traceback) or 0 taken as one process
     (["report", ".", "--jobs", "0"], "--jobs '0' is not accepted; expected auto or an integer >= 1"),
     (["report", ".", "--jobs", "two"], "--jobs 'two' is not accepted; expected auto or an integer >= 1"),
+    # the reviewer's: str.isdigit() accepts '²', which int() then refuses (a traceback)
+    (["report", ".", "--jobs", "²"], "--jobs '²' is not accepted; expected auto or an integer >= 1"),
 ]
 
 

@@ -89,3 +89,16 @@ def test_too_few_runs_and_equal_ecdf_areas_are_said_as_they_are():
     assert rb._verdict(rk, shared, table).endswith("; largest runtime-ECDF area 0.412, shared by A, B.")
     one = {"solvers": {"A": {"auc": 0.2}, "B": {"auc": 0.5}}}
     assert rb._verdict(rk, one, table).endswith("; largest runtime-ECDF area: B (0.500).")
+
+
+def test_equal_mean_ranks_name_no_best_solver():
+    """The reviewer's finding: with every run failed (44 of 44 on the pkm suite) every solver has
+    the same mean rank, and the verdict named the alphabetically first as best. It now says they
+    tie. catches: a tie broken by name."""
+    from pkmbench.report import verdict
+
+    rank = {"mean_ranks": {"b-solver": 1.5, "a-solver": 1.5}, "instances": ["i1", "i2"],
+            "families": {"i1": "f", "i2": "g"}, "weighting": "family", "test": {}, "pairs": []}
+    line = verdict([], {}, rank)
+    assert line.startswith("Verdict: all 2 solvers tie (mean rank 1.50 each over 2 instances in 2 families")
+    assert "a-solver" not in line and "best mean rank" not in line

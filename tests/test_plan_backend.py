@@ -29,3 +29,14 @@ def test_a_solver_without_its_backend_is_one_line_before_anything_runs(monkeypat
         plan(BenchmarkConfig([Instance("d", "delta-cyl")], ["scipy-de"], seeds=1, budget=5))
     monkeypatch.undo()
     assert plan(BenchmarkConfig([Instance("d", "delta-cyl")], ["scipy-de"], seeds=1, budget=5)).count == 1
+
+
+def test_a_backend_reported_missing_by_available_alone_gets_a_plain_hint(monkeypatch):
+    """A solver whose ``available()`` says no although every module it requires is found (a custom
+    check, a broken install): the message names no empty list. catches: "needs , not installed here:
+    install ," (the reviewer's finding)."""
+    cls = solvers.get("scipy-de")
+    monkeypatch.setattr(cls, "available", classmethod(lambda c: False))
+    with pytest.raises(ConfigError, match=r"^solver 'scipy-de' needs its backend, not installed here: install its "
+                                          r"backend, or choose another solver"):
+        plan(BenchmarkConfig([Instance("d", "delta-cyl")], ["scipy-de"], seeds=1, budget=5))

@@ -89,8 +89,8 @@ def test_a_page_not_asked_for_again_is_removed_and_the_terminal_says_so(results,
     assert code == 0, err
     assert not (results / "report.html").exists() and not (results / "report-doc.tex").exists()
     lines = text.splitlines()
-    assert f"removed the older {results / 'report.html'} (it showed older records); --html writes it again" in lines
-    assert f"removed the older {results / 'report-doc.tex'} (it showed older records); --latex-doc writes it again" in lines
+    assert f"removed the older {results / 'report.html'} (it may show older records); --html writes it again" in lines
+    assert f"removed the older {results / 'report-doc.tex'} (it may show older records); --latex-doc writes it again" in lines
     assert lines[-1] == f"report: {results / 'report.md'}"
     code, text, _ = invoke(capsys, "report", str(results), "--no-plots")
     assert "removed the older" not in text  # nothing to remove: no line
@@ -105,6 +105,8 @@ def test_two_toy_problems_each_get_their_own_names_and_no_paper_words(toy, tmp_p
     code, text, err = invoke(capsys, "run", "--problem", "toy-sphere,toy-constrained", "--solvers",
                              "toy-random", "--seeds", "3", "--budget", "60", "--out", str(out))
     assert code == 0, err
+    # the ranking table says how the instances weigh once (the reviewer: twice in its note)
+    assert (out / "ranking.md").read_text().count("Weighting:") == 1
     # the default formats: per instance PNG, PDF and SVG; across instances PNG and PDF
     for d, kinds in [(out / "toy-sphere", {".png", ".pdf", ".svg"}), (out / "toy-constrained", {".png", ".pdf", ".svg"}),
                      (out, {".png", ".pdf"})]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass
 from collections.abc import Iterator
@@ -321,7 +322,7 @@ def _check_figure_options(plots: bool, png_only: bool) -> None:
 
 def _report_jobs_option(ctx: Any, param: Any, text: str) -> int:
     """``pkmbench report --jobs``: auto or an integer >= 1, as `_report_jobs` counts it."""
-    if text.strip() != "auto" and not text.strip().isdigit() or text.strip() == "0":
+    if text.strip() != "auto" and not re.fullmatch(r"[0-9]+", text.strip()) or text.strip().lstrip("0") == "":
         raise ConfigError(f"--jobs {text!r} is not accepted; expected auto or an integer >= 1")
     return _report_jobs(text.strip())
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -24,26 +25,30 @@ def quiet_imports() -> Iterator[None]:
     import stays importable); afterwards the directory, ``sys.path``'s relative entries, the root
     logger's handlers and level, and the ``disabled`` flag of every logger are put back. The working
     directory is the process's: do not run other threads' file work in parallel with the block.
+    A handler that ``dictConfig`` closed stays closed (no public API reopens it): a ``FileHandler``
+    opens its file again, in append mode, at its next record, one opened with mode ``"w"`` stays
+    silent; named loggers' own levels and handlers are the backend's to leave alone.
     """
     root = logging.getLogger()
     handlers, level = list(root.handlers), root.level
     disabled = {name: lg.disabled for name, lg in logging.Logger.manager.loggerDict.items()
                 if isinstance(lg, logging.Logger)}
     cwd = os.getcwd()
-    relative = {os.path.abspath(p): p for p in sys.path if isinstance(p, str) and not os.path.isabs(p)}
-    sys.path[:] = [os.path.abspath(p) if isinstance(p, str) and not os.path.isabs(p) else p for p in sys.path]
+    before = list(sys.path)
+    sys.path[:] = [os.path.abspath(p) if isinstance(p, str) and not os.path.isabs(p) else p for p in before]
+    absolute = list(sys.path)
+    tmp = tempfile.mkdtemp(prefix="pkmbench-import-")
     try:
-        with tempfile.TemporaryDirectory(prefix="pkmbench-import-") as tmp:
-            os.chdir(tmp)
-            try:
-                yield
-            finally:
-                os.chdir(cwd)
+        os.chdir(tmp)
+        yield
     finally:
-        sys.path[:] = [relative.get(p, p) if isinstance(p, str) else p for p in sys.path]
+        os.chdir(cwd)
+        # the caller's entries as they were, in their places; what the block added, after them
+        sys.path[:] = before + [p for p in sys.path if p not in absolute and p not in before]
         for h in [h for h in root.handlers if h not in handlers]:
             root.removeHandler(h)
-            h.close()
+            h.close()  # before the directory goes: the backend's log file is in it
+        shutil.rmtree(tmp, ignore_errors=True)
         for h in handlers:  # dictConfig removed (and flushed) the caller's handlers
             if h not in root.handlers:
                 root.addHandler(h)

@@ -222,7 +222,7 @@ def summary_table(rep: InstanceReport, rows: Sequence[dict[str, Any]], context: 
                  f"design.{warn}"),
         note=("budget: evaluations allowed per run (own: the solver's own termination); nfev/run: "
               "mean evaluations used; time: sum of the runs' wall times; std with ddof = 1 (none for "
-              "one run); the lowest best, worst, mean and median in bold. " + context),
+              "a single feasible run); the lowest best, worst, mean and median in bold. " + context),
     )
     return t.bold_min([7, 8, 9, 10])
 
@@ -779,6 +779,9 @@ def verdict(reps: Sequence[InstanceReport], inst_stats: Mapping[str, Mapping[str
     best = min(mr, key=lambda k: (mr[k], k))
     n, fams = len(rank["instances"]), len(set(rank.get("families", {}).values()))
     how = "each family weighted equally" if rank.get("weighting") == "family" else "each instance weighted equally"
+    if len(mr) > 1 and len(set(mr.values())) == 1:  # e.g. every run failed: a name would be the alphabet's pick
+        return (f"Verdict: all {len(mr)} solvers tie (mean rank {mr[best]:.2f} each over {n} instances in "
+                f"{fams} families, {how}): none can be called best.")
     out = (f"Verdict: {best} has the best mean rank ({mr[best]:.2f}) over {n} instances in {fams} "
            f"families ({how}); ")
     test = rank.get("test") or {}
@@ -913,7 +916,7 @@ def _suite_analysis(reps: Sequence[InstanceReport], out: Path, styles: Any, plot
     test = rank.get("test") or {}
     n_inst = len(rank.get("instances", []))
     note = (f"Mean rank of the median final value per instance over {n_inst} "
-            f"instance{'' if n_inst == 1 else 's'} (1 = best). {wnote} ")
+            f"instance{'' if n_inst == 1 else 's'} (1 = best). ")  # rank["note"] ends it with the weighting
     if test and test.get("statistic") is not None and test.get("p") is not None:
         note += f"{test.get('name', 'test')}: statistic {test['statistic']:.3g}, p = {test['p']:.3g}. "
     note += (f"ECDF area: runtime ECDF over (instance, target) pairs, targets f* + delta |f*| for "

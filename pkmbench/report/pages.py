@@ -20,5 +20,5 @@ def remove_unasked_pages(out: Path, html: bool, latex_doc: bool) -> list[str]:
         path = Path(out) / name
         if not asked and path.exists():
             path.unlink()
-            notes.append(f"removed the older {path} (it showed older records); {flag} writes it again")
+            notes.append(f"removed the older {path} (it may show older records); {flag} writes it again")
     return notes

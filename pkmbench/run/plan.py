@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import math
@@ -186,19 +187,29 @@ def _missing_modules(modules: Sequence[str]) -> list[str]:
     return [m for m in modules if not found(m)]
 
 
+@functools.lru_cache(maxsize=1)
+def _distributions_of() -> Mapping[str, list[str]]:
+    """``importlib.metadata.packages_distributions()``, read once (0.1 s: ``pkmbench list`` asks per solver)."""
+    from importlib.metadata import packages_distributions
+
+    return packages_distributions()
+
+
 def install_hint(cls: type, missing: Sequence[str] | None = None) -> str:
     """How to install ``missing`` (default: the solver's ``requires`` that are missing): the extra of the solver's own distribution that requires them
     (``pip install "pkmbench[nlopt]"``), read from its installed metadata; else the plain names."""
     import re
-    from importlib.metadata import PackageNotFoundError, distribution, packages_distributions
+    from importlib.metadata import PackageNotFoundError, distribution
 
     def norm(s: str) -> str:
         return re.sub(r"[-_.]+", "-", s).lower()
 
     if missing is None:
         missing = _missing_modules(getattr(cls, "requires", ()))
+    if not missing:  # available() said no, yet every module is found: a broken or custom backend
+        return "install its backend"
     top = cls.__module__.split(".")[0]
-    for dist_name in dict.fromkeys(packages_distributions().get(top, [])):
+    for dist_name in dict.fromkeys(_distributions_of().get(top, [])):
         try:
             requires = distribution(dist_name).requires or []
         except PackageNotFoundError:
@@ -217,7 +228,7 @@ def _variants(name: str, given: Mapping[str, Any]) -> list[SolverVariant]:
     cls = _solvers.get(name)
     if not cls.available():
         missing = _missing_modules(cls.requires)
-        need = ", ".join(repr(m) for m in missing)
+        need = ", ".join(repr(m) for m in missing) or "its backend"
         raise ConfigError(f"solver {name!r} needs {need}, not installed here: {install_hint(cls, missing)}, "
                           "or choose another solver (pkmbench list solvers marks the available ones)")
     grid = {k: (list(v) if isinstance(v, (list, tuple)) else [v]) for k, v in given.items()}
