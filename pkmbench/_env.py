@@ -62,7 +62,5 @@ def give_early_signal(signum: int) -> None:
     """Hand a signal received by `honour_signals`' handler back to the early flag, as that handler
     is removed (it was not cleared: the console script's exit honours it). Only where the early
     handler is installed (the console script; not a test calling ``main()``)."""
-    import signal
-
-    if _early.installed and (_early.pending is None or signum == signal.SIGTERM):
-        _early.pending = signum
+    if _early.installed:
+        _early_handler(signum, None)  # its rule: SIGTERM over SIGINT, else the first stays

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from typing import Any, ClassVar
 
 import numpy as np
 
 from pkmbench import Param, Solver
+from pkmbench.plugin import scratch_cwd
 
 from .multistart import evaluate
 
@@ -56,15 +55,9 @@ class PycmaAL(Solver):
         # ConstrainedFitnessAL(logging=False), and each creates an empty ``outcmaes/`` folder in
         # the working directory: the run works in a temporary one, so the user's is left as it was
         # (public means only; the numbers do not depend on the directory)
-        here = os.getcwd()
-        with tempfile.TemporaryDirectory(prefix="pkmbench-pycma-") as tmp:
-            os.chdir(tmp)
-            try:
-                with warnings.catch_warnings():  # pycma's notes (flat fitness, restarts) are not errors
-                    warnings.simplefilter("ignore")
-                    return self._run(cma, problem, budget, rng)
-            finally:
-                os.chdir(here)
+        with scratch_cwd("pkmbench-pycma-"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pycma's notes (flat fitness, restarts) are not errors
+            return self._run(cma, problem, budget, rng)
 
     def _run(self, cma: Any, problem: Any, budget: int | None, rng: np.random.Generator) -> dict[str, Any]:
         d, lo, hi = problem.dim, problem.lower, problem.upper

@@ -322,9 +322,10 @@ def _check_figure_options(plots: bool, png_only: bool) -> None:
 
 def _report_jobs_option(ctx: Any, param: Any, text: str) -> int:
     """``pkmbench report --jobs``: auto or an integer >= 1, as `_report_jobs` counts it."""
-    if text.strip() != "auto" and not re.fullmatch(r"[0-9]+", text.strip()) or text.strip().lstrip("0") == "":
+    value = text.strip()
+    if value != "auto" and not (re.fullmatch(r"[0-9]+", value) and int(value) >= 1):
         raise ConfigError(f"--jobs {text!r} is not accepted; expected auto or an integer >= 1")
-    return _report_jobs(text.strip())
+    return _report_jobs(value)
 
 
 def _progress() -> Any:

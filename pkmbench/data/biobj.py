@@ -354,19 +354,7 @@ class ParetoArchive:
                 raise ConfigError(f"X has {X.shape[1]} columns, the archive's designs {self._X.shape[1]}")
         elif self._X is not None:
             raise ConfigError("this archive stores designs: X is required")
-        feasible = np.isfinite(F).all(axis=1)
-        ok = None
-        if violation is not None:
-            violation = np.asarray(violation, dtype=float).reshape(-1)
-            if violation.shape != (n,):
-                raise ConfigError(f"violation must have shape ({n},), got {violation.shape}")
-            ok = violation == 0
-            feasible &= ok
-        if not feasible.all() and np.isnan(F).any():
-            nan_rows = np.isnan(F).any(axis=1)
-            if ok is None or (nan_rows & ok).any():
-                raise ConfigError("NaN objective value in a feasible row (give violation > 0 "
-                                  "to mark infeasible rows)")
+        feasible = _feasible_rows(F, violation)
         self.nfev_seen = nfev_start + n
         self.last_entered = self._no_entry
 
@@ -575,6 +563,25 @@ def coco_archive_indicator(F, ideal, nadir, violation=None) -> float:
     return hv
 
 
+def _feasible_rows(F: np.ndarray, violation: object) -> np.ndarray:
+    """The rows of ``F`` (n, m) with every objective finite and, when ``violation`` is given, a
+    violation of 0; a NaN objective in such a row (or anywhere, with no ``violation``) is refused."""
+    feasible = np.isfinite(F).all(axis=1)
+    if violation is None:
+        if np.isnan(F).any():
+            raise ConfigError("NaN objective value in a feasible row (give violation > 0 "
+                              "to mark infeasible rows)")
+        return feasible
+    violation = np.asarray(violation, dtype=float).reshape(-1)
+    if violation.shape != (len(F),):
+        raise ConfigError(f"violation must have shape ({len(F)},), got {violation.shape}")
+    good = violation == 0
+    if (np.isnan(F).any(axis=1) & good).any():
+        raise ConfigError("NaN objective value in a feasible row (give violation > 0 "
+                          "to mark infeasible rows)")
+    return feasible & good
+
+
 def _final_keys_2d(F: np.ndarray, ideal, nadir, violation) -> np.ndarray:
     """The keys `ParetoArchive` would hold after taking the rows of F (2 objectives), sorted by
     objective 0, in O(n log n): the distinct normalised keys of the feasible rows that no other
@@ -584,20 +591,7 @@ def _final_keys_2d(F: np.ndarray, ideal, nadir, violation) -> np.ndarray:
     at once compares every pair of its survivors, O(n^2) memory and time: 4 s for the 8,405
     points of a reference set, paid at every multi-objective run's start."""
     ideal, nadir = _bounds(ideal, nadir, 2)
-    ok = np.isfinite(F).all(axis=1)
-    if violation is not None:
-        violation = np.asarray(violation, dtype=float).reshape(-1)
-        if violation.shape != (len(F),):
-            raise ConfigError(f"violation must have shape ({len(F)},), got {violation.shape}")
-        good = violation == 0
-        if (np.isnan(F).any(axis=1) & good).any():
-            raise ConfigError("NaN objective value in a feasible row (give violation > 0 "
-                              "to mark infeasible rows)")
-        ok &= good
-    elif np.isnan(F).any():
-        raise ConfigError("NaN objective value in a feasible row (give violation > 0 "
-                          "to mark infeasible rows)")
-    K = _normalize(F[ok], ideal, nadir - ideal)
+    K = _normalize(F[_feasible_rows(F, violation)], ideal, nadir - ideal)
     if not len(K):
         return K
     K = K[np.lexsort((K[:, 1], K[:, 0]))]

@@ -5,7 +5,7 @@ Everything here is public and documented in docs/plugins.md. It imports numpy an
 
 from __future__ import annotations
 
-from .backends import quiet_imports
+from .backends import quiet_imports, scratch_cwd
 from .compiled import load_kernel, numba_disabled
 from .constraints import PENALTY, feasible_start, initial_simplex, lex_better, lex_order, penalty, uniform
 from .globalrng import isolated_global_rng
@@ -19,6 +19,6 @@ from .suite import Instance, Suite
 __all__ = [
     "Problem", "Variable", "Objective", "ParetoReference", "Evaluation", "BestKnown", "PublishedDesign", "Reference", "box_violation",
     "Solver", "OptimizeResult", "CountedView", "Param", "Suite", "Instance", "Study",
-    "load_kernel", "numba_disabled", "isolated_global_rng", "quiet_imports",
+    "load_kernel", "numba_disabled", "isolated_global_rng", "quiet_imports", "scratch_cwd",
     "PENALTY", "penalty", "lex_order", "lex_better", "feasible_start", "uniform", "initial_simplex",
 ]

@@ -127,10 +127,18 @@ class Solver:
     @classmethod
     def available(cls) -> bool:
         """Whether the backend libraries of this solver can be imported."""
-        try:
-            return all(importlib.util.find_spec(mod) is not None for mod in cls.requires)
-        except (ImportError, ValueError):  # a dotted name whose parent package is missing
-            return False
+        return not cls.missing_backends()
+
+    @classmethod
+    def missing_backends(cls) -> list[str]:
+        """The names of ``requires`` that cannot be imported here, in their order."""
+        def found(mod: str) -> bool:
+            try:
+                return importlib.util.find_spec(mod) is not None
+            except (ImportError, ValueError):  # a dotted name whose parent package is missing
+                return False
+
+        return [mod for mod in cls.requires if not found(mod)]
 
     def _minimize(
         self, problem: CountedView, budget: int | None, rng: np.random.Generator

@@ -27,13 +27,14 @@ from ..analysis import core
 from ..data import biobj as mo
 from ..data.schema import json_safe, slug
 from .pages import remove_unasked_pages
+from .suiteplots import SUITE_FORMATS
 from .tables import Table
 
 __all__ = ["write_biobj_report", "indicator_tables", "ert_table", "fixed_budget_table",
            "ranking_table", "design_table", "FLOOR"]
 
-#: the formats of a multi-objective figure (``plots.figure_formats(png_only, vector=("pdf",))``)
-MO_FORMATS: tuple[str, ...] = ("png", "pdf")
+#: the formats of a multi-objective figure: those of the cross-instance figures (PNG and PDF)
+MO_FORMATS: tuple[str, ...] = SUITE_FORMATS
 #: convergence plots draw indicator differences below this (the ones that beat the reference set
 #: too) at this value: a log axis cannot show 0 or less
 FLOOR = 1e-6
@@ -241,12 +242,12 @@ def convergence_figure(inst: str, by: Mapping[str, Sequence[Mapping[str, Any]]],
     recs = [r for rs in by.values() for r in rs]
     top = core.max_budget(recs)
     grid = np.unique(np.round(np.geomspace(1, top, 80)))
-    if not any(np.isfinite(an.convergence(by[lab], grid)["median"]).any() for lab in by):
+    conv = {lab: an.convergence(by[lab], grid) for lab in sorted(by)}
+    if not any(np.isfinite(c["median"]).any() for c in conv.values()):
         return None  # every run failed or never had a feasible point: nothing to draw on a log scale
     with matplotlib.rc_context(style()):
         fig, ax = plt.subplots(figsize=figure_size("page", 0.42), layout="constrained")
-        for lab in sorted(by):
-            c = an.convergence(by[lab], grid)
+        for lab, c in conv.items():
             st = styles.get(lab, {})
             med = np.where(np.isfinite(c["median"]), np.maximum(c["median"], FLOOR), np.nan)
             q1 = np.where(np.isfinite(c["q1"]), np.maximum(c["q1"], FLOOR), np.nan)

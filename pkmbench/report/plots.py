@@ -334,25 +334,23 @@ def convergence_figure(records: Sequence[dict[str, Any]], *,
         panels = [(ax_f, 0.0, False)] + ([(ax_r, fs, True)] if fs is not None else [])
         for ax, shift, is_regret in panels:
             tr = (lambda a: np.maximum(fin(a) - shift, floor)) if is_regret else fin  # noqa: E731
-            line, = ax.step(grid, tr(med), where="post", label=label if ax is ax_f else f"_{g['key']}",
+            y = tr(med)
+            # a fractional markevery fails while drawing an all-NaN curve (quartiles never feasible)
+            line, = ax.step(grid, y, where="post", label=label if ax is ax_f else f"_{g['key']}",
                             color=s["color"], linestyle=s["linestyle"], marker=s["marker"],
-                            markevery=_markevery(k), markersize=3.5, gid=f"solver:{g['label']}")
+                            markevery=_markevery(k) if np.isfinite(y).any() else None, markersize=3.5,
+                            gid=f"solver:{g['label']}")
             ax.fill_between(grid, tr(q1), tr(q3), step="post", alpha=0.15, color=s["color"],
                             linewidth=0)
-            ax.plot(grid[-1:], tr(med)[-1:], marker="|", markersize=6, color=s["color"])
+            ax.plot(grid[-1:], y[-1:], marker="|", markersize=6, color=s["color"])
     for ax in (ax_f, ax_r):
         _evaluations_axis(ax)
         ax.grid(True, which="both", alpha=0.3)
     ax_f.set_ylabel("best feasible f so far")
     ax_r.set_yscale("log")
     ax_r.set_ylim(bottom=floor)
-    # a group whose quartiles are never feasible (e.g. one of two runs never feasible) has all-NaN
-    # curves: matplotlib's fractional markevery fails on them while drawing, and so do the log
-    # axes when no group has data to scale on
-    for ax in (ax_f, ax_r):
-        for ln in ax.lines:
-            if not np.isfinite(np.asarray(ln.get_ydata(), dtype=float)).any():
-                ln.set_markevery(None)
+    # no group with a feasible quartile (e.g. one of two runs never feasible): the log axes have no
+    # data to scale on (matplotlib raises while drawing)
     if not any(np.isfinite(np.asarray(ln.get_ydata(), dtype=float)).any() for ln in ax_f.lines):
         last = max((float(c[2][-1]) for c in curves), default=10.0)
         for ax in (ax_f, ax_r):

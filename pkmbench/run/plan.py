@@ -174,19 +174,6 @@ class Plan:
                                   k, self.config.master_seed, budget, inst.f_best, inst.problem.n_obj)
 
 
-def _missing_modules(modules: Sequence[str]) -> list[str]:
-    """The names of ``modules`` that cannot be imported here (a dotted name whose parent is missing too)."""
-    import importlib.util
-
-    def found(mod: str) -> bool:
-        try:
-            return importlib.util.find_spec(mod) is not None
-        except (ImportError, ValueError):
-            return False
-
-    return [m for m in modules if not found(m)]
-
-
 @functools.lru_cache(maxsize=1)
 def _distributions_of() -> Mapping[str, list[str]]:
     """``importlib.metadata.packages_distributions()``, read once (0.1 s: ``pkmbench list`` asks per solver)."""
@@ -196,8 +183,9 @@ def _distributions_of() -> Mapping[str, list[str]]:
 
 
 def install_hint(cls: type, missing: Sequence[str] | None = None) -> str:
-    """How to install ``missing`` (default: the solver's ``requires`` that are missing): the extra of the solver's own distribution that requires them
-    (``pip install "pkmbench[nlopt]"``), read from its installed metadata; else the plain names."""
+    """How to install ``missing`` (default: the solver's `Solver.missing_backends`): the extra of
+    the solver's own distribution that requires them (``pip install "pkmbench[nlopt]"``), read
+    from its installed metadata; else the plain names."""
     import re
     from importlib.metadata import PackageNotFoundError, distribution
 
@@ -205,7 +193,7 @@ def install_hint(cls: type, missing: Sequence[str] | None = None) -> str:
         return re.sub(r"[-_.]+", "-", s).lower()
 
     if missing is None:
-        missing = _missing_modules(getattr(cls, "requires", ()))
+        missing = getattr(cls, "missing_backends", list)()
     if not missing:  # available() said no, yet every module is found: a broken or custom backend
         return "install its backend"
     top = cls.__module__.split(".")[0]
@@ -227,7 +215,7 @@ def install_hint(cls: type, missing: Sequence[str] | None = None) -> str:
 def _variants(name: str, given: Mapping[str, Any]) -> list[SolverVariant]:
     cls = _solvers.get(name)
     if not cls.available():
-        missing = _missing_modules(cls.requires)
+        missing = getattr(cls, "missing_backends", list)()
         need = ", ".join(repr(m) for m in missing) or "its backend"
         raise ConfigError(f"solver {name!r} needs {need}, not installed here: {install_hint(cls, missing)}, "
                           "or choose another solver (pkmbench list solvers marks the available ones)")
